@@ -103,9 +103,13 @@ class ObjectSet:
             raise ValueError(f"{where}: field 'instance_ids' is not sorted")
         _check_shape(self.class_ids, (n,), where, "class_ids")
         if len(self.labels) != n:
-            raise ValueError(f"{where}: field 'labels' has {len(self.labels)} entries, expected {n}")
+            raise ValueError(
+                f"{where}: field 'labels' has {len(self.labels)} entries, expected {n}"
+            )
         if len(self.states) != n:
-            raise ValueError(f"{where}: field 'states' has {len(self.states)} entries, expected {n}")
+            raise ValueError(
+                f"{where}: field 'states' has {len(self.states)} entries, expected {n}"
+            )
         a = num_attributes if num_attributes is not None else self.attributes.shape[-1]
         _check_shape(self.attributes, (n, a), where, "attributes")
         _check_shape(self.centroids, (n, 3), where, "centroids")
@@ -182,7 +186,9 @@ class Scan:
     objects: ObjectSet
     relationships: Relationships
 
-    def validate(self, num_attributes: int | None = None, num_predicates: int | None = None) -> None:
+    def validate(
+        self, num_attributes: int | None = None, num_predicates: int | None = None
+    ) -> None:
         where = f"scan {self.scan_id}"
         if len(self.objects) == 0:
             raise ValueError(f"{where}: the scan holds no objects")
@@ -284,21 +290,27 @@ class Scene:
                 f"scene {self.scene_id}: no scan {scan_id!r}; it holds {list(self.scan_ids)}"
             ) from None
 
-    def validate(self, num_attributes: int | None = None, num_predicates: int | None = None) -> None:
+    def validate(
+        self, num_attributes: int | None = None, num_predicates: int | None = None
+    ) -> None:
         where = f"scene {self.scene_id}"
         if self.split not in SPLITS:
             raise ValueError(f"{where}: field 'split' is {self.split!r}, expected one of {SPLITS}")
         if self.reference.scan_id != self.scene_id:
             raise ValueError(f"{where}: reference scan id {self.reference.scan_id} differs")
         if len(self.rescans) != len(self.annotations):
-            raise ValueError(f"{where}: {len(self.rescans)} rescans but {len(self.annotations)} annotations")
+            raise ValueError(
+                f"{where}: {len(self.rescans)} rescans but {len(self.annotations)} annotations"
+            )
         if len(self._scan_index) != 1 + len(self.rescans):
             raise ValueError(f"{where}: a scan id appears twice")
         for scan in self.scans:
             scan.validate(num_attributes, num_predicates)
         for scan, ann in zip(self.rescans, self.annotations, strict=True):
             if ann.scan_id != scan.scan_id:
-                raise ValueError(f"{where}: annotation {ann.scan_id} does not match rescan {scan.scan_id}")
+                raise ValueError(
+                    f"{where}: annotation {ann.scan_id} does not match rescan {scan.scan_id}"
+                )
             ann.validate(where)
 
 
@@ -332,7 +344,9 @@ class Dataset:
         try:
             return self.scenes[self._scene_index[scene_id]]
         except KeyError:
-            raise ValueError(f"no scene {scene_id!r} in the data set ({len(self)} scenes)") from None
+            raise ValueError(
+                f"no scene {scene_id!r} in the data set ({len(self)} scenes)"
+            ) from None
 
     def scene_of_scan(self, scan_id: str) -> Scene:
         """The scene that holds ``scan_id`` (reference or rescan)."""

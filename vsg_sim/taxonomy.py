@@ -95,7 +95,9 @@ class Taxonomy:
             raise TaxonomyError("duplicate attributes in taxonomy")
         for cat, _ in self.attributes:
             if cat not in ATTRIBUTE_CATEGORIES:
-                raise TaxonomyError(f"attribute category {cat!r} is not one of {ATTRIBUTE_CATEGORIES}")
+                raise TaxonomyError(
+                    f"attribute category {cat!r} is not one of {ATTRIBUTE_CATEGORIES}"
+                )
         state_values = {v for c, v in self.attributes if c == "state"}
         for c in self.classes:
             bad = [s for s in c.states if s not in state_values]
@@ -239,7 +241,9 @@ def default_taxonomy() -> Taxonomy:
 
 def _read_lines(path: Path) -> list[str]:
     try:
-        return [ln.strip() for ln in Path(path).read_text(encoding="utf-8").splitlines() if ln.strip()]
+        return [
+            ln.strip() for ln in Path(path).read_text(encoding="utf-8").splitlines() if ln.strip()
+        ]
     except OSError as exc:
         raise TaxonomyError(f"{path}: cannot read ({exc.strerror})") from exc
 
@@ -268,7 +272,9 @@ def read_3dssg_classes(path: Path) -> dict[int, str]:
         try:
             out[int(parts[0])] = parts[1].strip()
         except (IndexError, ValueError):
-            raise TaxonomyError(f"{path}: line {i} is not 'id<TAB>label...': {line[:60]!r}") from None
+            raise TaxonomyError(
+                f"{path}: line {i} is not 'id<TAB>label...': {line[:60]!r}"
+            ) from None
     return out
 
 
@@ -291,7 +297,12 @@ def read_rio_mapping(path: Path) -> dict[str, tuple[int, str, str, str]]:
         if not r or not r[0].strip():
             continue
         try:
-            out[r[1]] = (int(r[0]), f"{int(r[2])}:{r[3]}", f"{int(r[4])}:{r[5]}", f"{int(r[6])}:{r[7]}")
+            out[r[1]] = (
+                int(r[0]),
+                f"{int(r[2])}:{r[3]}",
+                f"{int(r[4])}:{r[5]}",
+                f"{int(r[6])}:{r[7]}",
+            )
         except (IndexError, ValueError):
             raise TaxonomyError(f"{path}: row {i} is malformed: {r[:8]}") from None
     return out
@@ -318,7 +329,9 @@ def read_3dssg_taxonomy(
     classes = []
     for gid, label in sorted(ids.items()):
         if label not in mapping:
-            raise TaxonomyError(f"{mapping_csv}: class {label!r} (id {gid}) of {classes_txt} missing")
+            raise TaxonomyError(
+                f"{mapping_csv}: class {label!r} (id {gid}) of {classes_txt} missing"
+            )
         _, nyu, eig, rio = mapping[label]
         known = base.classes[base.class_id(label)] if base.has_class(label) else None
         classes.append(
