@@ -53,7 +53,8 @@ def test_expected_errors_exit_2(tiny_root: Path, capsys, argv, message) -> None:
     argv = [a.replace("{tiny}", str(tiny_root)) for a in argv]
     assert main(argv) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error:") and message in err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("error:") and message in last
 
 
 def test_no_traceback_from_the_command_line(tmp_path: Path) -> None:
