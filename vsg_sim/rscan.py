@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -586,3 +587,67 @@ def _write_taxonomy_files(folder: Path, taxonomy: Taxonomy) -> None:
     )
     attrs = [f"{c}:{v}" for c, v in taxonomy.attributes]
     (folder / "attributes.txt").write_text("\n".join(attrs) + "\n", encoding="utf-8")
+
+
+# ---------------------------------------------------------------------------------------------
+# The 3DSSG "subset" files (sub-graphs with labels and relationships, no boxes)
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SubsetGraph:
+    """One sub-graph of a 3DSSG subset file (``relationships_{train,validation}.json``).
+
+    Attributes:
+        scan_id: the scan it is cut from; ``split``: its sub-graph number.
+        instance_ids: (N,) int64 sorted; ``class_ids``: (N,) int64 taxonomy indices.
+        relationships: the triples among those objects.
+    """
+
+    scan_id: str
+    split: int
+    instance_ids: np.ndarray
+    class_ids: np.ndarray
+    relationships: Relationships
+
+
+def read_3dssg_subset(path: Path | str, taxonomy: Taxonomy | None = None) -> list[SubsetGraph]:
+    """Read a 3DSSG subset file: per entry ``scan``, ``split``, ``objects`` (id -> label) and
+    ``relationships`` ([subject, object, rel_index, rel_name])."""
+    path = Path(path)
+    taxonomy = taxonomy or default_taxonomy()
+    doc = _read_json(path)
+    entries = _require(doc, "scans", str(path))
+    if not isinstance(entries, list):
+        raise DatasetError(f"{path}: 'scans' must be a list")
+    out = []
+    for k, e in enumerate(entries):
+        scan_id = str(_require(e, "scan", f"{path}: scans[{k}]"))
+        where = f"{path}: scan {scan_id}"
+        objs = _require(e, "objects", where)
+        if not isinstance(objs, dict):
+            raise DatasetError(f"{where}: 'objects' must map id -> label")
+        rows = []
+        for oid, label in objs.items():
+            try:
+                rows.append((_int(oid, where), taxonomy.class_id(str(label))))
+            except TaxonomyError as exc:
+                raise DatasetError(f"{where}, object {oid}: {exc}") from None
+        rows.sort()
+        ids = np.array([r[0] for r in rows], dtype=np.int64)
+        rels = _parse_relationships(
+            _require(e, "relationships", where), taxonomy, scan_id, path, set(ids.tolist())
+        )
+        for name, (s, o, p) in zip(
+            (r[3] for r in e["relationships"]),
+            zip(rels.subjects, rels.objects, rels.predicates, strict=True),
+            strict=True,
+        ):
+            if taxonomy.relationships[int(p)] != name:
+                raise DatasetError(
+                    f"{where}: relationship [{s}, {o}, {p}] is named {name!r}, "
+                    f"but rel_index {p} is {taxonomy.relationships[int(p)]!r}"
+                )
+        split = _int(_require(e, "split", where), where)
+        out.append(
+            SubsetGraph(scan_id, split, ids, np.array([r[1] for r in rows], dtype=np.int64), rels)
+        )
+    return out
