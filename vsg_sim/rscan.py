@@ -174,6 +174,9 @@ def _parse_boxes(
     groups = _require(doc, "segGroups", str(path))
     if not isinstance(groups, list):
         raise DatasetError(f"{path}: 'segGroups' must be a list")
+    fast = _boxes_fast(groups)
+    if fast is not None:
+        return fast
     out = {}
     for k, g in enumerate(groups):
         w = f"{path}: scan {scan_id}, segGroups[{k}]"
@@ -186,6 +189,27 @@ def _parse_boxes(
             _vector(_require(obb, "normalizedAxes", w), 9, f"{w}, obb.normalizedAxes"),
         )
     return out
+
+
+def _boxes_fast(
+    groups: list[Any],
+) -> dict[int, tuple[list[float], list[float], list[float]]] | None:
+    """Well-formed boxes in one pass; ``None`` sends the caller to the slow, precise path."""
+    try:
+        ids = [g["objectId"] for g in groups]
+        obbs = [g["obb"] for g in groups]
+        rows = [[*o["centroid"], *o["axesLengths"], *o["normalizedAxes"]] for o in obbs]
+        arr = np.array(rows, dtype=np.float64)
+    except (TypeError, KeyError, ValueError, IndexError, AttributeError):
+        return None
+    if any(type(i) is not int for i in ids) or arr.shape != (len(groups), 15):
+        return None
+    if not all(len(o["centroid"]) == 3 and len(o["axesLengths"]) == 3 for o in obbs):
+        return None
+    if not np.isfinite(arr).all():
+        return None
+    lists = arr.tolist()
+    return {i: (r[0:3], r[3:6], r[6:15]) for i, r in zip(ids, lists, strict=True)}
 
 
 def _parse_objects(
@@ -260,6 +284,10 @@ def _parse_relationships(
         return Relationships.empty()
     if not isinstance(entries, list):
         raise DatasetError(f"{path}: scan {scan_id}: 'relationships' must be a list")
+    fast = _relationships_fast(entries, taxonomy, known)
+    if fast is not None:
+        return fast
+    # The slow path finds the first bad entry and names it.
     subj, obj, pred = [], [], []
     for k, r in enumerate(entries):
         w = f"{path}: scan {scan_id}, relationships[{k}]"
@@ -279,6 +307,29 @@ def _parse_relationships(
         np.array(obj, dtype=np.int64),
         np.array(pred, dtype=np.int64),
     )
+
+
+def _relationships_fast(
+    entries: list[Any], taxonomy: Taxonomy, known: set[int]
+) -> Relationships | None:
+    """Vectorised parse of well-formed triples; ``None`` sends the caller to the slow path."""
+    if not entries:
+        return Relationships.empty()
+    try:
+        if not all(type(r) is list and len(r) >= 3 for r in entries):
+            return None
+        arr = np.array([(r[0], r[1], r[2]) for r in entries])
+    except (TypeError, ValueError, OverflowError):
+        return None
+    if arr.dtype.kind not in "iu" or arr.shape != (len(entries), 3):
+        return None
+    arr = arr.astype(np.int64)
+    ids = np.fromiter(known, dtype=np.int64, count=len(known))
+    if not np.isin(arr[:, :2], ids).all():
+        return None
+    if (arr[:, 2] < 0).any() or (arr[:, 2] >= taxonomy.num_relationships).any():
+        return None
+    return Relationships(arr[:, 0].copy(), arr[:, 1].copy(), arr[:, 2].copy())
 
 
 def load_dataset(

@@ -160,14 +160,15 @@ class Relationships:
         r = len(self)
         for name in ("subjects", "objects", "predicates"):
             _check_shape(getattr(self, name), (r,), where, name)
-        known = set(instance_ids.tolist())
         for name in ("subjects", "objects"):
-            for k, i in enumerate(getattr(self, name).tolist()):
-                if i not in known:
-                    raise ValueError(
-                        f"{where}: relationship {k} ({name[:-1]} {i}) names object {i}, "
-                        "which the scan does not hold"
-                    )
+            missing = ~np.isin(getattr(self, name), instance_ids)
+            if missing.any():
+                k = int(np.argmax(missing))
+                i = int(getattr(self, name)[k])
+                raise ValueError(
+                    f"{where}: relationship {k} ({name[:-1]} {i}) names object {i}, "
+                    "which the scan does not hold"
+                )
         if r and (self.predicates < 0).any():
             raise ValueError(f"{where}: field 'predicates' holds a negative index")
         if r and num_predicates is not None and (self.predicates >= num_predicates).any():
