@@ -66,3 +66,16 @@ def test_no_traceback_from_the_command_line(tmp_path: Path) -> None:
     )
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and "3RScan.json: file not found" in proc.stderr
+
+
+def test_generate_then_stats(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "synthetic"
+    assert main(["generate", "--out", str(out), "--scenes", "6", "--seed", "3"]) == 0
+    assert (out / "3RScan.json").exists() and (out / "synthetic_ground_truth.json").exists()
+    assert main(["generate", "--out", str(out), "--scenes", "6"]) == 2  # exists, no --overwrite
+    assert "already exists" in capsys.readouterr().err
+    assert main(["stats", str(out), "--json"]) == 0
+    stats = json.loads(capsys.readouterr().out)
+    assert stats["scenes"] == 6
+    assert main(["generate", "--out", str(tmp_path / "bad"), "--scenes", "0"]) == 2
+    assert "num_scenes" in capsys.readouterr().err

@@ -86,7 +86,6 @@ import math
 import os
 import shutil
 import tempfile
-import time
 import uuid
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field, replace
@@ -1382,23 +1381,3 @@ def calibration_report(dataset: Dataset, ground_truth: GroundTruth | None = None
             "count": n_sum.astype(int).tolist(),
         }
     return report
-
-
-def _main() -> None:  # pragma: no cover - a convenience entry point
-    import argparse
-    import sys
-
-    ap = argparse.ArgumentParser(description="Write a synthetic 3RScan-format data set.")
-    ap.add_argument("out", type=Path)
-    ap.add_argument("--num-scenes", type=int, default=SynthConfig.num_scenes)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--overwrite", action="store_true")
-    args = ap.parse_args()
-    t0 = time.perf_counter()
-    cfg = SynthConfig(num_scenes=args.num_scenes, seed=args.seed)
-    root = write_synthetic(args.out, cfg, overwrite=args.overwrite)
-    sys.stdout.write(json.dumps({"root": str(root), "seconds": time.perf_counter() - t0}) + "\n")
-
-
-if __name__ == "__main__":  # pragma: no cover
-    _main()
