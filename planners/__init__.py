@@ -1,0 +1,36 @@
+"""Planners for active change detection: which object to inspect next.
+
+``planners.tsp`` holds the open-path TSP solvers (the only OR-Tools import); ``planners.base``
+the interface (:class:`PlanningProblem`, :class:`Observation`, :class:`Planner`,
+:func:`simulate_on_matrix`); ``planners.registry`` the names. See each module's docstring.
+"""
+
+from planners.base import (
+    GroundTruth,
+    Observation,
+    Planner,
+    PlanningProblem,
+    SimulationResult,
+    combine_change_probabilities,
+    simulate_on_matrix,
+)
+from planners.registry import PLANNERS, UnknownPlannerError, available_planners, make_planner
+from planners.tsp import TspConfig, TspResult, solve_k_of_open_path, solve_open_path
+
+__all__ = [
+    "PLANNERS",
+    "GroundTruth",
+    "Observation",
+    "Planner",
+    "PlanningProblem",
+    "SimulationResult",
+    "TspConfig",
+    "TspResult",
+    "UnknownPlannerError",
+    "available_planners",
+    "combine_change_probabilities",
+    "make_planner",
+    "simulate_on_matrix",
+    "solve_k_of_open_path",
+    "solve_open_path",
+]

@@ -1,0 +1,48 @@
+"""The oracle: the shortest path to n truly changed objects. **Reads ground truth.**"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planners.base import GroundTruth, Observation, PlanningProblem, QueuePlanner
+from planners.tsp import TspConfig, solve_k_of_open_path
+
+__all__ = ["OraclePlanner"]
+
+
+class OraclePlanner(QueuePlanner):
+    """Visits only truly changed objects: the shortest open path over any ``n`` of them.
+
+    Exact (:func:`planners.tsp.solve_k_of_open_path` DP) while at most ``exact_max_targets``
+    objects changed, a heuristic above. With the exact solution and noiseless sensing it is a
+    lower bound on every planner's distance to the n-th change (distances obeying the triangle
+    inequality, as shortest driving paths do). If fewer than ``n`` objects changed it visits them
+    all and stops.
+    """
+
+    name = "oracle"
+    reads_ground_truth = True
+
+    def __init__(self, tsp_config: TspConfig | None = None, exact_max_targets: int = 14) -> None:
+        super().__init__()
+        self.tsp_config = tsp_config
+        self.exact_max_targets = exact_max_targets
+        self.optimal = False
+
+    def _reset(self, problem: PlanningProblem, ground_truth: GroundTruth | None) -> None:
+        if ground_truth is None:  # guarded by Planner.reset; kept for type narrowing
+            raise ValueError("oracle needs ground truth")
+        changed = np.flatnonzero(ground_truth.changed & ~problem.structural)
+        res = solve_k_of_open_path(
+            problem.distances,
+            0,
+            changed + 1,
+            problem.n_changes,
+            self.tsp_config,
+            exact_max_targets=self.exact_max_targets,
+        )
+        self.optimal = res.optimal
+        self._queue = [node - 1 for node in res.order]
+
+    def _next_target(self, observation: Observation) -> int | None:
+        return self._pop_unvisited(observation)

@@ -1,0 +1,61 @@
+"""Planner registry: ``make_planner(name, **kwargs)`` with helpful errors."""
+
+from __future__ import annotations
+
+import difflib
+from typing import Any
+
+from planners.base import Planner
+from planners.coverage import CoveragePlanner
+from planners.expected import ExpectedDistancePlanner
+from planners.oracle import OraclePlanner
+from planners.vsg_planner import ClassPriorPlanner, VSGPlanner, VSGTrueProbPlanner
+
+__all__ = ["PLANNERS", "UnknownPlannerError", "available_planners", "make_planner"]
+
+PLANNERS: dict[str, type[Planner]] = {
+    cls.name: cls
+    for cls in (
+        CoveragePlanner,
+        VSGPlanner,
+        ClassPriorPlanner,
+        ExpectedDistancePlanner,
+        OraclePlanner,
+        VSGTrueProbPlanner,
+    )
+}
+
+
+class UnknownPlannerError(KeyError):
+    """An unknown planner name; the message lists the known ones."""
+
+    def __str__(self) -> str:  # KeyError would repr() the message
+        return str(self.args[0])
+
+
+def available_planners(*, include_ground_truth: bool = True) -> tuple[str, ...]:
+    """Registered names (sorted); ``include_ground_truth=False`` drops the oracles."""
+    return tuple(
+        sorted(n for n, c in PLANNERS.items() if include_ground_truth or not c.reads_ground_truth)
+    )
+
+
+def make_planner(name: str, **kwargs: Any) -> Planner:
+    """Instantiate a planner by registry name.
+
+    Raises:
+        UnknownPlannerError: ``name`` is not registered (the message suggests close names).
+        TypeError: a keyword the planner does not accept.
+    """
+    try:
+        cls = PLANNERS[name]
+    except KeyError:
+        close = difflib.get_close_matches(str(name), list(PLANNERS), n=3, cutoff=0.5)
+        hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+        raise UnknownPlannerError(
+            f"unknown planner {name!r}.{hint} Known planners: {', '.join(available_planners())}"
+        ) from None
+    try:
+        return cls(**kwargs)
+    except TypeError as err:
+        raise TypeError(f"planner {name!r}: {err}") from None

@@ -1,0 +1,642 @@
+"""Open-path travelling-salesman solvers on a driving-distance matrix.
+
+This is the only module of the project that imports OR-Tools.
+
+Problem
+-------
+Given a square distance matrix ``dist`` (metres, shape ``(M, M)``), a start node ``start`` and a
+set of target nodes ``targets`` (indices into ``dist``), find an order of the targets that
+minimises the length of the *open* path ``start -> t_1 -> ... -> t_k`` (the robot does not return).
+Asymmetric matrices are supported everywhere.
+
+Integer costs
+-------------
+Both the exact DP and OR-Tools work on integer costs: metres are rounded to integer
+**millimetres** (:data:`COST_SCALE` = 1000 per metre, ``np.rint``). The rounding error is at most
+0.5 mm per edge. :class:`TspResult` reports the integer cost *and* the length recomputed on the
+original float matrix.
+
+Methods (``TspConfig.method``)
+------------------------------
+``"auto"``       exact Held-Karp DP for ``k <= exact_max_targets`` (default 12), otherwise
+                 ``"ortools"``.
+``"dp"``         exact Held-Karp DP (numpy-vectorised over subset layers), ``O(2^k k^2)`` time,
+                 ``O(2^k k)`` memory; refused above :data:`DP_HARD_LIMIT` targets.
+``"ortools"``    OR-Tools routing (dummy end node with zero-cost incoming arcs), first solution
+                 ``PATH_CHEAPEST_ARC``, then ``GUIDED_LOCAL_SEARCH`` under ``time_limit_s``, then
+                 the numpy 2-opt / Or-opt polish (:func:`improve_path`).
+``"heuristic"``  no OR-Tools: nearest neighbour, then :func:`improve_path`, then seeded
+                 iterated local search (local double-bridge kicks) for ``ils_iterations``
+                 rounds or until ``time_limit_s`` (whichever first; the time limit is ignored
+                 when ``deterministic``). Measured to beat GLS at budgets below ~0.2 s.
+
+Determinism
+-----------
+GLS never stops on its own, so ``"ortools"`` needs a limit. With a wall-clock limit the result
+depends on machine speed. ``TspConfig(deterministic=True)`` replaces the time limit with a
+solution limit (``solution_limit``), which gives the same tour on every run of the same OR-Tools
+version; DP is always deterministic, ``"heuristic"`` is deterministic when ``deterministic`` is
+set (iteration count only) or when ``ils_iterations`` runs out before the time limit.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "COST_SCALE",
+    "DP_HARD_LIMIT",
+    "TspConfig",
+    "TspResult",
+    "improve_path",
+    "path_length",
+    "solve_k_of_open_path",
+    "solve_open_path",
+    "to_integer_costs",
+    "validate_distance_matrix",
+]
+
+COST_SCALE: int = 1000
+"""Integer cost units per metre (millimetres)."""
+
+DP_HARD_LIMIT: int = 18
+"""Largest target count the exact DP accepts (``2^18 * 18`` states, about 40 MB)."""
+
+_INF: int = 2**60
+_MAX_COST: int = 2**40  # per-edge cap (about 1.1e9 km), keeps DP sums far from int64 overflow
+
+Method = Literal["auto", "dp", "ortools", "heuristic"]
+_METHODS: tuple[str, ...] = ("auto", "dp", "ortools", "heuristic")
+
+
+@dataclass(frozen=True)
+class TspConfig:
+    """Solver settings (one source of defaults).
+
+    Attributes:
+        method: ``"auto"``, ``"dp"``, ``"ortools"`` or ``"heuristic"`` (see the module docstring).
+        exact_max_targets: ``"auto"`` uses the exact DP up to this many targets.
+        time_limit_s: wall-clock budget of guided local search (``"ortools"``), seconds. The
+            model build (a few ms) and the numpy polish come on top.
+        deterministic: replace the time limit with ``solution_limit`` (reproducible tours).
+        solution_limit: number of GLS solutions in deterministic mode.
+        polish: run the numpy 2-opt / Or-opt polish after OR-Tools.
+        ils_iterations: maximum double-bridge kicks of the ``"heuristic"`` method.
+        seed: seed of the ``"heuristic"`` kicks.
+    """
+
+    method: Method = "auto"
+    exact_max_targets: int = 12
+    time_limit_s: float = 0.04
+    deterministic: bool = False
+    solution_limit: int = 50
+    polish: bool = True
+    ils_iterations: int = 30
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.method not in _METHODS:
+            raise ValueError(f"TspConfig.method must be one of {_METHODS}, got {self.method!r}")
+        if not 0 <= self.exact_max_targets <= DP_HARD_LIMIT:
+            raise ValueError(
+                f"TspConfig.exact_max_targets must be in [0, {DP_HARD_LIMIT}], "
+                f"got {self.exact_max_targets}"
+            )
+        if not (np.isfinite(self.time_limit_s) and self.time_limit_s > 0):
+            raise ValueError(f"TspConfig.time_limit_s must be > 0, got {self.time_limit_s}")
+        if self.solution_limit < 1:
+            raise ValueError(f"TspConfig.solution_limit must be >= 1, got {self.solution_limit}")
+        if self.ils_iterations < 0:
+            raise ValueError(f"TspConfig.ils_iterations must be >= 0, got {self.ils_iterations}")
+
+
+@dataclass(frozen=True)
+class TspResult:
+    """An open path from ``start`` over (a subset of) the targets.
+
+    Attributes:
+        order: visiting order, node indices into the distance matrix (``start`` excluded).
+        cost: integer path cost in :data:`COST_SCALE` units (millimetres).
+        length_m: path length recomputed on the float matrix, metres.
+        method: ``"trivial"``, ``"dp"``, ``"ortools"``, ``"ortools+polish"``, ``"heuristic"``.
+        optimal: True when the order is provably optimal (DP, or at most 2 targets).
+    """
+
+    order: tuple[int, ...]
+    cost: int
+    length_m: float
+    method: str
+    optimal: bool
+
+
+# --------------------------------------------------------------------------------- validation
+def validate_distance_matrix(dist: ArrayLike, name: str = "dist") -> NDArray[np.float64]:
+    """Return ``dist`` as a float64 ``(M, M)`` array, or raise ``ValueError`` saying what is wrong.
+
+    The matrix must be 2-D, square, finite and non-negative. The diagonal is ignored.
+    """
+    arr = np.asarray(dist, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[0] != arr.shape[1]:
+        raise ValueError(f"{name} must be a square (M, M) matrix, got shape {arr.shape}")
+    if arr.shape[0] == 0:
+        raise ValueError(f"{name} is empty; it needs at least the start node")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        raise ValueError(
+            f"{name} has {int(bad.sum())} non-finite entries, first at [{i}, {j}] = {arr[i, j]}; "
+            "unreachable viewpoints must be removed from the problem, not given infinite distance"
+        )
+    if (arr < 0).any():
+        i, j = np.argwhere(arr < 0)[0]
+        raise ValueError(f"{name} has negative entries, first at [{i}, {j}] = {arr[i, j]}")
+    if arr.max(initial=0.0) * COST_SCALE > _MAX_COST:
+        raise ValueError(f"{name} has entries above {_MAX_COST / COST_SCALE:.3g} m")
+    return arr
+
+
+def _validate_nodes(n_nodes: int, start: int, targets: ArrayLike) -> tuple[int, NDArray[np.int64]]:
+    start_i = int(start)
+    if start_i != start or not 0 <= start_i < n_nodes:
+        raise ValueError(f"start must be a node index in [0, {n_nodes}), got {start!r}")
+    tg = np.asarray(targets)
+    if tg.size == 0:
+        return start_i, np.zeros(0, dtype=np.int64)
+    if tg.ndim != 1 or not np.issubdtype(tg.dtype, np.integer):
+        raise ValueError(f"targets must be a 1-D array of integer node indices, got {tg!r}")
+    tg = tg.astype(np.int64)
+    if tg.min() < 0 or tg.max() >= n_nodes:
+        raise ValueError(f"targets must be node indices in [0, {n_nodes}), got {tg.tolist()}")
+    if np.unique(tg).size != tg.size:
+        raise ValueError(f"targets contain duplicates: {tg.tolist()}")
+    if (tg == start_i).any():
+        raise ValueError(f"targets must not contain the start node {start_i}")
+    return start_i, tg
+
+
+def to_integer_costs(dist: ArrayLike) -> NDArray[np.int64]:
+    """Metres to integer millimetres, ``np.rint(dist * COST_SCALE)``, shape preserved."""
+    arr = validate_distance_matrix(dist)
+    return np.rint(arr * COST_SCALE).astype(np.int64)
+
+
+def path_length(dist: ArrayLike, start: int, order: ArrayLike) -> float:
+    """Length of the open path ``start -> order[0] -> ...`` on ``dist`` (same units as ``dist``)."""
+    arr = np.asarray(dist)
+    nodes = np.concatenate([[int(start)], np.asarray(order, dtype=np.int64)]).astype(np.int64)
+    return float(arr[nodes[:-1], nodes[1:]].sum()) if nodes.size > 1 else 0.0
+
+
+# ---------------------------------------------------------------------------------- exact DP
+def _held_karp(
+    cost: NDArray[np.int64], max_layer: int | None = None
+) -> tuple[NDArray[np.int64], NDArray[np.int8], NDArray[np.int64]]:
+    """Held-Karp tables for open paths from node 0 over nodes ``1..k`` of ``cost`` ``(k+1, k+1)``.
+
+    Returns ``dp`` ``(2^k, k)`` (cheapest path from 0 visiting exactly ``mask``, ending at ``j``),
+    ``parent`` ``(2^k, k)`` (the previous target, -1 at the first) and the popcount of every mask.
+    Only layers with ``popcount <= max_layer`` are filled.
+    """
+    k = cost.shape[0] - 1
+    n_masks = 1 << k
+    max_layer = k if max_layer is None else max_layer
+    masks = np.arange(n_masks, dtype=np.int64)
+    popcount = np.zeros(n_masks, dtype=np.int64)
+    for b in range(k):
+        popcount += (masks >> b) & 1
+    dp = np.full((n_masks, k), _INF, dtype=np.int64)
+    parent = np.full((n_masks, k), -1, dtype=np.int8)
+    bits = np.int64(1) << np.arange(k, dtype=np.int64)
+    dp[bits, np.arange(k)] = cost[0, 1:]
+    inner_t = cost[1:, 1:].T  # [j, i] = cost i -> j
+    order = np.argsort(popcount, kind="stable")
+    bounds = np.searchsorted(popcount[order], np.arange(k + 2))
+    for size in range(2, max_layer + 1):
+        layer = order[bounds[size] : bounds[size + 1]]  # (m,) masks with `size` bits
+        has_j = ((layer[:, None] >> np.arange(k)) & 1).astype(bool)  # (m, k)
+        prev = layer[:, None] ^ bits[None, :]  # (m, k): mask without j
+        cand = dp[prev] + inner_t[None, :, :]  # (m, j, i)
+        best_i = np.argmin(cand, axis=2)  # (m, k)
+        best = np.take_along_axis(cand, best_i[:, :, None], axis=2)[:, :, 0]
+        best = np.where(has_j, np.minimum(best, _INF), _INF)
+        dp[layer] = best
+        parent[layer] = np.where(has_j, best_i, -1).astype(np.int8)
+    return dp, parent, popcount
+
+
+def _backtrack(parent: NDArray[np.int8], mask: int, last: int) -> list[int]:
+    seq: list[int] = []
+    j = last
+    while j >= 0:
+        seq.append(j)
+        prev = int(parent[mask, j])
+        mask ^= 1 << j
+        j = prev
+    return seq[::-1]
+
+
+# ------------------------------------------------------------------------- numpy local search
+def _with_dummy_end(cost: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Append a dummy end node (last row/column, all zero) so an open path becomes a fixed-end one."""
+    m = cost.shape[0]
+    ext = np.zeros((m + 1, m + 1), dtype=np.int64)
+    ext[:m, :m] = cost
+    return ext
+
+
+@lru_cache(maxsize=64)
+def _move_masks(k: int) -> tuple[NDArray[np.bool_], tuple[NDArray[np.bool_], ...]]:
+    """Invalid-move masks for a path with ``k`` movable positions (cached per ``k``)."""
+    pos = np.arange(1, k + 1)
+    two_opt_bad = pos[None, :] <= pos[:, None]  # need j > i
+    or_bad = []
+    for seg in (1, 2, 3):
+        s = np.arange(1, k - seg + 2)[:, None]
+        j = np.arange(0, k + 1)[None, :]
+        or_bad.append((j >= s - 1) & (j <= s + seg - 1))
+    return two_opt_bad, tuple(or_bad)
+
+
+def _local_search(ext: NDArray[np.int64], path: NDArray[np.int64], max_rounds: int) -> int:
+    """Best-improvement 2-opt + Or-opt (segments of 1-3, both orientations), in place.
+
+    ``path`` ``(k+2,)``: node 0 (start) first, the dummy end last; only positions ``1..k`` move.
+    Works for asymmetric matrices (reversed segments are costed with reversed arcs). Every
+    round permutes the matrix into path order once, so all deltas are slices of one array.
+    Returns the number of improving moves applied.
+    """
+    k = path.size - 2
+    n_moves = 0
+    if k < 2:
+        return 0
+    two_opt_bad, or_bad = _move_masks(k)
+    for _ in range(max_rounds):
+        m = ext[np.ix_(path, path)]  # (k+2, k+2), m[u, v] = cost(path[u] -> path[v])
+        fwd = np.diagonal(m, 1)  # (k+1,) arc u -> u+1
+        bwd = np.diagonal(m, -1)  # (k+1,) arc u+1 -> u
+        f_cum = np.concatenate([[0], np.cumsum(fwd)])  # (k+2,)
+        b_cum = np.concatenate([[0], np.cumsum(bwd)])
+        internal = b_cum[1 : k + 1] - f_cum[1 : k + 1]  # (k,) at positions 1..k
+        d2 = (
+            m[0:k, 1 : k + 1]
+            + m[1 : k + 1, 2 : k + 2]
+            - fwd[0:k, None]
+            - fwd[None, 1 : k + 1]
+            + internal[None, :]
+            - internal[:, None]
+        )
+        d2[two_opt_bad] = _INF
+        flat = int(np.argmin(d2))
+        i2, j2 = divmod(flat, k)
+        best_delta = int(d2[i2, j2])
+        best_move: tuple[int, int, int, int] | None = None
+        if best_delta < 0:
+            best_move = (0, i2 + 1, j2 + 1, 0)
+        else:
+            best_delta = 0
+        for seg in (1, 2, 3):
+            if seg >= k:
+                break
+            ns = k - seg + 1  # segment starts s = 1..ns, ends e = s + seg - 1
+            removal = fwd[0:ns] + fwd[seg : seg + ns] - np.diagonal(m, seg + 1)[0:ns]
+            base = -fwd[None, 0 : k + 1] - removal[:, None]
+            ins_f = base + m[0 : k + 1, 1 : ns + 1].T + m[seg : seg + ns, 1 : k + 2]
+            ins_f[or_bad[seg - 1]] = _INF
+            flat = int(np.argmin(ins_f))
+            r, c = divmod(flat, k + 1)
+            if ins_f[r, c] < best_delta:
+                best_delta = int(ins_f[r, c])
+                best_move = (seg, r + 1, c, 0)
+            if seg > 1:
+                inner = (b_cum[seg : seg + ns] - b_cum[1 : ns + 1]) - (
+                    f_cum[seg : seg + ns] - f_cum[1 : ns + 1]
+                )
+                ins_r = (
+                    base
+                    + m[0 : k + 1, seg : seg + ns].T
+                    + m[1 : ns + 1, 1 : k + 2]
+                    + inner[:, None]
+                )
+                ins_r[or_bad[seg - 1]] = _INF
+                flat = int(np.argmin(ins_r))
+                r, c = divmod(flat, k + 1)
+                if ins_r[r, c] < best_delta:
+                    best_delta = int(ins_r[r, c])
+                    best_move = (seg, r + 1, c, 1)
+        if best_move is None:
+            break
+        kind, i, j, rev = best_move
+        if kind == 0:
+            path[i : j + 1] = path[i : j + 1][::-1].copy()
+        else:
+            segment = path[i : i + kind].copy()
+            if rev:
+                segment = segment[::-1]
+            rest = np.concatenate([path[:i], path[i + kind :]])
+            insert_at = j + 1 if j < i else j + 1 - kind
+            path[:] = np.concatenate([rest[:insert_at], segment, rest[insert_at:]])
+        n_moves += 1
+    return n_moves
+
+
+def _path_cost(ext: NDArray[np.int64], path: NDArray[np.int64]) -> int:
+    return int(ext[path[:-1], path[1:]].sum())
+
+
+def _double_bridge(path: NDArray[np.int64], rng: np.random.Generator) -> NDArray[np.int64]:
+    """A local double-bridge kick: swap two adjacent segments inside a window of <= 30 positions."""
+    k = path.size - 2
+    window = min(k, 30)
+    lo = int(rng.integers(1, k - window + 2))
+    a, b, c = (int(x) for x in np.sort(rng.choice(np.arange(lo, lo + window), 3, replace=False)))
+    out = path.copy()
+    out[a:c] = np.concatenate([path[b:c], path[a:b]])
+    return out
+
+
+def improve_path(
+    cost: NDArray[np.int64], order: ArrayLike, *, max_rounds: int = 10_000
+) -> NDArray[np.int64]:
+    """Polish an open path with 2-opt and Or-opt moves until no move improves it.
+
+    Args:
+        cost: integer costs ``(k+1, k+1)``; node 0 is the start, ``1..k`` the targets.
+        order: a permutation of ``1..k``, shape ``(k,)``.
+        max_rounds: cap on improving moves.
+
+    Returns:
+        The improved order, shape ``(k,)`` (never worse than ``order``).
+    """
+    seq = np.asarray(order, dtype=np.int64)
+    k = cost.shape[0] - 1
+    if seq.shape != (k,) or not np.array_equal(np.sort(seq), np.arange(1, k + 1)):
+        raise ValueError(f"order must be a permutation of 1..{k}, got {seq.tolist()}")
+    ext = _with_dummy_end(cost)
+    path = np.concatenate([[0], seq, [k + 1]]).astype(np.int64)
+    _local_search(ext, path, max_rounds)
+    return path[1:-1].copy()
+
+
+def _nearest_neighbour(cost: NDArray[np.int64]) -> NDArray[np.int64]:
+    k = cost.shape[0] - 1
+    left = np.ones(k + 1, dtype=bool)
+    left[0] = False
+    cur = 0
+    out = np.empty(k, dtype=np.int64)
+    for t in range(k):
+        row = np.where(left, cost[cur], _INF)
+        cur = int(np.argmin(row))
+        out[t] = cur
+        left[cur] = False
+    return out
+
+
+def _heuristic(
+    cost: NDArray[np.int64], iterations: int, seed: int, time_limit_s: float | None
+) -> NDArray[np.int64]:
+    t0 = time.perf_counter()
+    k = cost.shape[0] - 1
+    ext = _with_dummy_end(cost)
+    best = np.concatenate([[0], _nearest_neighbour(cost), [k + 1]]).astype(np.int64)
+    _local_search(ext, best, 10_000)
+    if k < 8:
+        return best[1:-1].copy()
+    best_cost = _path_cost(ext, best)
+    rng = np.random.default_rng(seed)
+    for _ in range(iterations):
+        if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
+            break
+        cand = _double_bridge(best, rng)
+        _local_search(ext, cand, 10_000)
+        c = _path_cost(ext, cand)
+        if c < best_cost:
+            best, best_cost = cand, c
+    return best[1:-1].copy()
+
+
+def _greedy_k(cost: NDArray[np.int64], k: int, first: int) -> NDArray[np.int64]:
+    """Nearest-neighbour path from node 0 over ``k`` of the targets ``1..m``, first visiting ``first``."""
+    m = cost.shape[0] - 1
+    left = np.ones(m + 1, dtype=bool)
+    left[[0, first]] = False
+    out = [first]
+    cur = first
+    for _ in range(k - 1):
+        cur = int(np.argmin(np.where(left, cost[cur], _INF)))
+        out.append(cur)
+        left[cur] = False
+    return np.asarray(out, dtype=np.int64)
+
+
+def _k_of_local_search(
+    cost: NDArray[np.int64], order: NDArray[np.int64], max_rounds: int = 1000
+) -> NDArray[np.int64]:
+    """Improve a path over ``k`` of the targets: 2-opt / Or-opt, and drop-one-insert-another.
+
+    ``cost`` ``(m+1, m+1)``, ``order`` ``(k,)`` distinct values in ``1..m``; returns ``(k,)``.
+    """
+    m = cost.shape[0] - 1
+    k = order.size
+    sel = order.astype(np.int64).copy()
+    for _ in range(max_rounds):
+        sub = np.concatenate([[0], sel])
+        local = improve_path(cost[np.ix_(sub, sub)], np.arange(1, k + 1))
+        sel = sub[local]
+        ext = _with_dummy_end(cost)
+        dummy = m + 1
+        p = np.concatenate([[0], sel, [dummy]])
+        unselected = np.setdiff1d(np.arange(1, m + 1), sel)
+        if unselected.size == 0:
+            break
+        current = _path_cost(ext, p)
+        best_gain = 0
+        best_path: NDArray[np.int64] | None = None
+        for q in range(1, k + 1):
+            pr = np.delete(p, q)  # (k+1,) start .. dummy
+            a = pr[:-1][None, :]
+            b = pr[1:][None, :]
+            u = unselected[:, None]
+            ins = ext[a, u] + ext[u, b] - ext[a, b]  # (|U|, k)
+            flat = int(np.argmin(ins))
+            ui, j = divmod(flat, ins.shape[1])
+            new_cost = _path_cost(ext, pr) + int(ins[ui, j])
+            if current - new_cost > best_gain:
+                best_gain = current - new_cost
+                best_path = np.concatenate([pr[: j + 1], [unselected[ui]], pr[j + 1 :]])
+        if best_path is None:
+            break
+        sel = best_path[1:-1]
+    return sel
+
+
+# ------------------------------------------------------------------------------------ OR-Tools
+def _ortools_path(
+    cost: NDArray[np.int64],
+    config: TspConfig,
+) -> NDArray[np.int64]:
+    """OR-Tools routing on ``cost`` ``(k+1, k+1)`` from node 0; returns target positions ``1..k``."""
+    from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+
+    k = cost.shape[0] - 1
+    ext = _with_dummy_end(cost)
+    manager = pywrapcp.RoutingIndexManager(k + 2, 1, [0], [k + 1])
+    routing = pywrapcp.RoutingModel(manager)
+    transit = routing.RegisterTransitMatrix(ext.tolist())
+    routing.SetArcCostEvaluatorOfAllVehicles(transit)
+    params = pywrapcp.DefaultRoutingSearchParameters()
+    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
+    params.local_search_metaheuristic = (
+        routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
+    )
+    if config.deterministic:
+        params.solution_limit = config.solution_limit
+    else:
+        params.time_limit.FromMicroseconds(max(1, int(config.time_limit_s * 1e6)))
+    solution = routing.SolveWithParameters(params)
+    if solution is None:
+        raise RuntimeError(
+            "OR-Tools found no open path; raise TspConfig.time_limit_s or solution_limit"
+        )
+    out: list[int] = []
+    index = solution.Value(routing.NextVar(routing.Start(0)))
+    while not routing.IsEnd(index):
+        out.append(manager.IndexToNode(index))
+        index = solution.Value(routing.NextVar(index))
+    return np.asarray(out, dtype=np.int64)
+
+
+# ------------------------------------------------------------------------------------ public
+def _finish(
+    dist: NDArray[np.float64],
+    cost_full: NDArray[np.int64],
+    start: int,
+    nodes: NDArray[np.int64],
+    method: str,
+    optimal: bool,
+) -> TspResult:
+    order = tuple(int(x) for x in nodes)
+    full = np.concatenate([[start], nodes]).astype(np.int64)
+    cost = int(cost_full[full[:-1], full[1:]].sum()) if full.size > 1 else 0
+    return TspResult(order, cost, path_length(dist, start, nodes), method, optimal)
+
+
+def solve_open_path(
+    dist: ArrayLike,
+    start: int,
+    targets: ArrayLike,
+    config: TspConfig | None = None,
+) -> TspResult:
+    """Shortest open path from ``start`` through every node of ``targets``.
+
+    Args:
+        dist: distance matrix ``(M, M)``, metres; square, finite, non-negative (may be asymmetric).
+        start: start node index in ``[0, M)``.
+        targets: distinct node indices ``(k,)``, none equal to ``start``.
+        config: solver settings; defaults to ``TspConfig()``.
+
+    Returns:
+        :class:`TspResult` whose ``order`` is a permutation of ``targets``.
+
+    Raises:
+        ValueError: bad matrix, bad indices, or ``method="dp"`` above :data:`DP_HARD_LIMIT`.
+    """
+    cfg = config or TspConfig()
+    arr = validate_distance_matrix(dist)
+    start_i, tg = _validate_nodes(arr.shape[0], start, targets)
+    k = tg.size
+    cost_full = np.rint(arr * COST_SCALE).astype(np.int64)
+    if k <= 2:
+        if k == 2:
+            a, b = int(tg[0]), int(tg[1])
+            ab = cost_full[start_i, a] + cost_full[a, b]
+            ba = cost_full[start_i, b] + cost_full[b, a]
+            tg = tg if ab <= ba else tg[::-1]
+        return _finish(arr, cost_full, start_i, tg, "trivial", True)
+    sub_nodes = np.concatenate([[start_i], tg])
+    cost = cost_full[np.ix_(sub_nodes, sub_nodes)]
+    method = cfg.method
+    if method == "auto":
+        method = "dp" if k <= cfg.exact_max_targets else "ortools"
+    if method == "dp":
+        if k > DP_HARD_LIMIT:
+            raise ValueError(f"exact DP refuses {k} > {DP_HARD_LIMIT} targets; use 'ortools'")
+        dp, parent, _ = _held_karp(cost)
+        full = (1 << k) - 1
+        last = int(np.argmin(dp[full]))
+        pos = np.asarray(_backtrack(parent, full, last), dtype=np.int64) + 1
+        return _finish(arr, cost_full, start_i, sub_nodes[pos], "dp", True)
+    if method == "heuristic":
+        limit = None if cfg.deterministic else cfg.time_limit_s
+        pos = _heuristic(cost, cfg.ils_iterations, cfg.seed, limit)
+        return _finish(arr, cost_full, start_i, sub_nodes[pos], "heuristic", False)
+    pos = _ortools_path(cost, cfg)
+    label = "ortools"
+    if cfg.polish:
+        pos = improve_path(cost, pos)
+        label = "ortools+polish"
+    return _finish(arr, cost_full, start_i, sub_nodes[pos], label, False)
+
+
+def solve_k_of_open_path(
+    dist: ArrayLike,
+    start: int,
+    targets: ArrayLike,
+    k: int,
+    config: TspConfig | None = None,
+    *,
+    exact_max_targets: int = 14,
+    n_starts: int = 8,
+) -> TspResult:
+    """Shortest open path from ``start`` that visits any ``k`` of ``targets`` (a k-TSP path).
+
+    This is the oracle's problem: with the truly changed objects as targets and ``k = n`` it is
+    the shortest possible distance to the ``n``-th change (every other planner's path to its
+    ``n``-th change passes ``n`` changed objects, so under the triangle inequality it is at
+    least as long).
+
+    Exact (DP layers up to size ``k``) when ``len(targets) <= exact_max_targets``; otherwise a
+    heuristic (``optimal=False``): nearest-neighbour paths of ``k`` targets from each of the
+    ``n_starts`` targets nearest to the start, each improved by 2-opt / Or-opt and
+    drop-one-insert-another moves; the best is returned.
+
+    Args:
+        dist: ``(M, M)`` metres. start: start node. targets: ``(m,)`` distinct node indices.
+        k: number of targets to visit, ``0 <= k``; ``k >= m`` means all of them.
+        config: settings of the underlying solvers.
+        exact_max_targets: DP limit for this problem (at most :data:`DP_HARD_LIMIT`).
+        n_starts: restarts of the heuristic.
+    """
+    cfg = config or TspConfig()
+    arr = validate_distance_matrix(dist)
+    start_i, tg = _validate_nodes(arr.shape[0], start, targets)
+    if int(k) != k or k < 0:
+        raise ValueError(f"k must be a non-negative integer, got {k!r}")
+    if not 0 <= exact_max_targets <= DP_HARD_LIMIT:
+        raise ValueError(f"exact_max_targets must be in [0, {DP_HARD_LIMIT}]")
+    k = int(k)
+    m = tg.size
+    if k >= m:
+        return solve_open_path(arr, start_i, tg, cfg)
+    cost_full = np.rint(arr * COST_SCALE).astype(np.int64)
+    if k == 0:
+        return _finish(arr, cost_full, start_i, tg[:0], "trivial", True)
+    sub_nodes = np.concatenate([[start_i], tg])
+    cost = cost_full[np.ix_(sub_nodes, sub_nodes)]
+    if m <= exact_max_targets:
+        dp, parent, popcount = _held_karp(cost, max_layer=k)
+        layer = np.flatnonzero(popcount == k)
+        flat = int(np.argmin(dp[layer]))
+        row, last = divmod(flat, m)
+        pos = np.asarray(_backtrack(parent, int(layer[row]), last), dtype=np.int64) + 1
+        return _finish(arr, cost_full, start_i, sub_nodes[pos], "dp", True)
+    firsts = np.argsort(cost[0, 1:], kind="stable")[:n_starts] + 1
+    starts = [_greedy_k(cost, k, int(f)) for f in firsts]
+    polished = [_k_of_local_search(cost, pos) for pos in starts]
+    best = min(polished, key=lambda pos: path_length(cost, 0, pos))
+    return _finish(arr, cost_full, start_i, sub_nodes[best], "heuristic", False)

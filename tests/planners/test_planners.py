@@ -1,0 +1,182 @@
+"""Planner contract: at most one visit per object, stop at n, oracle is a lower bound, registry."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planners import (
+    GroundTruth,
+    Observation,
+    PlanningProblem,
+    UnknownPlannerError,
+    available_planners,
+    combine_change_probabilities,
+    make_planner,
+    simulate_on_matrix,
+)
+from planners.expected import expected_distance
+from planners.synthetic import random_problem
+from planners.tsp import TspConfig
+
+FAST = TspConfig(deterministic=True, solution_limit=10)
+CLASS_RATES = np.full((20, 3), 0.1)
+
+
+def _make(name: str):  # type: ignore[no-untyped-def]
+    kw: dict = {"tsp_config": FAST}
+    if name == "class_prior":
+        kw["class_rates"] = CLASS_RATES
+    return make_planner(name, **kw)
+
+
+def _episodes(count: int, n_objects: int = 18) -> list:
+    rng = np.random.default_rng(123)
+    return [
+        random_problem(rng, n_objects, int(rng.integers(1, 5)), prob_noise=0.5)
+        for _ in range(count)
+    ]
+
+
+@pytest.mark.parametrize("name", available_planners())
+def test_each_object_once_and_stop_at_n(name: str) -> None:
+    for ep in _episodes(6):
+        res = simulate_on_matrix(
+            _make(name), ep.problem, ep.truth.changed, true_probs=ep.truth.true_probs
+        )
+        assert len(set(res.order)) == len(res.order)
+        assert not ep.problem.structural[list(res.order)].any()
+        changed = ep.truth.changed[list(res.order)]
+        n = ep.problem.n_changes
+        assert res.n_found == int(changed.sum()) == len(res.distance_to_change)
+        if res.success:  # stops exactly at the n-th change
+            assert changed[-1] and res.n_found == n
+            assert res.distance == pytest.approx(res.distance_to_change[-1])
+        elif name != "oracle":  # gave up only after covering every candidate
+            assert len(res.order) == ep.problem.candidates.size
+        assert res.distance_to_change == tuple(sorted(res.distance_to_change))
+
+
+def test_oracle_is_never_longer() -> None:
+    names = [n for n in available_planners() if n != "oracle"]
+    checked = 0
+    for ep in _episodes(12, n_objects=16):
+        if ep.truth.changed.sum() < ep.problem.n_changes:
+            continue
+        oracle = make_planner("oracle")
+        best = simulate_on_matrix(oracle, ep.problem, ep.truth.changed)
+        assert oracle.optimal and best.success
+        for name in names:
+            other = simulate_on_matrix(
+                _make(name), ep.problem, ep.truth.changed, true_probs=ep.truth.true_probs
+            )
+            assert best.distance <= other.distance + 1e-6, name
+        checked += 1
+    assert checked >= 5
+
+
+def test_vsg_visits_top_n_plus_3_first() -> None:
+    rng = np.random.default_rng(7)
+    ep = random_problem(rng, 20, 2, structural_fraction=0.0)
+    p = combine_change_probabilities(ep.problem.change_probs, ep.problem.has_state)
+    none_changed = np.zeros(20, dtype=bool)
+    res = simulate_on_matrix(_make("vsg"), ep.problem, none_changed)
+    top5 = set(np.argsort(-p, kind="stable")[:5].tolist())
+    assert set(res.order[:5]) == top5 and len(res.order) == 20
+
+
+def test_ground_truth_access_is_explicit() -> None:
+    ep = _episodes(1)[0]
+    truth = GroundTruth(ep.truth.changed)
+    with pytest.raises(PermissionError, match="ground truth"):
+        make_planner("vsg").reset(ep.problem, truth)
+    with pytest.raises(ValueError, match="ground_truth"):
+        make_planner("oracle").reset(ep.problem)
+    with pytest.raises(ValueError, match="true_probs"):
+        make_planner("vsg_true_prob").reset(ep.problem, truth)
+    readers = {
+        n
+        for n in available_planners()
+        if make_planner(
+            n, **({"class_rates": CLASS_RATES} if n == "class_prior" else {})
+        ).reads_ground_truth
+    }
+    assert readers == {"oracle", "vsg_true_prob"}
+    assert set(available_planners(include_ground_truth=False)).isdisjoint(readers)
+
+
+def test_registry_errors() -> None:
+    with pytest.raises(UnknownPlannerError, match=r"Did you mean 'coverage'.*Known planners:"):
+        make_planner("coverag")
+    with pytest.raises(UnknownPlannerError, match="Known planners: class_prior, coverage"):
+        make_planner("zzz")
+    with pytest.raises(TypeError, match="planner 'coverage'"):
+        make_planner("coverage", bogus=1)
+
+
+def test_planner_needs_predictions_and_reset() -> None:
+    ep = _episodes(1)[0]
+    bare = PlanningProblem(
+        ep.problem.instance_ids,
+        ep.problem.class_ids,
+        ep.problem.centroids,
+        ep.problem.structural,
+        ep.problem.distances,
+        2,
+    )
+    with pytest.raises(ValueError, match="change_probs"):
+        make_planner("vsg").reset(bare)
+    with pytest.raises(RuntimeError, match="reset"):
+        make_planner("coverage").next_target(Observation.initial(3))
+
+
+def test_problem_validation() -> None:
+    ep = _episodes(1)[0]
+    p = ep.problem
+    n = p.n_objects
+    good = dict(
+        instance_ids=p.instance_ids,
+        class_ids=p.class_ids,
+        centroids=p.centroids,
+        structural=p.structural,
+        distances=p.distances,
+        n_changes=2,
+    )
+    bad_cases = [
+        ({"distances": p.distances[:-1, :-1]}, "N\\+1"),
+        ({"n_changes": 0}, "n_changes"),
+        ({"change_probs": np.full((n, 3), 1.5)}, "probabilities"),
+        ({"change_probs": np.zeros((n, 2))}, "shape"),
+        ({"structural": np.zeros(n + 1, bool)}, "structural"),
+        ({"centroids": np.zeros((n, 2))}, "centroids"),
+        ({"instance_ids": np.zeros(n, int)}, "unique"),
+    ]
+    for change, match in bad_cases:
+        with pytest.raises(ValueError, match=match):
+            PlanningProblem(**{**good, **change})
+    with pytest.raises(TypeError, match="Generator"):
+        PlanningProblem(**good, rng=np.random.RandomState(0))  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="not visited"):
+        Observation(0, np.zeros(3, bool), np.array([True, False, False]))
+
+
+def test_expected_distance_matches_monte_carlo() -> None:
+    rng = np.random.default_rng(1)
+    ep = random_problem(rng, 10, 2, structural_fraction=0.0)
+    d = ep.problem.distances
+    p = np.concatenate([[0.0], combine_change_probabilities(ep.problem.change_probs)])
+    seq = rng.permutation(10) + 1
+    exact = expected_distance(d, 0, seq[None], p, 2)[0]
+    draws = rng.random((20000, 10)) < p[seq]
+    legs = d[np.concatenate([[0], seq[:-1]]), seq]
+    cum = np.cumsum(legs)
+    found = np.cumsum(draws, axis=1)
+    hit = found >= 2
+    stop = np.where(hit.any(1), cum[np.argmax(hit, axis=1)], cum[-1])
+    assert exact == pytest.approx(stop.mean(), rel=0.03)
+
+
+def test_combine_probabilities_formula() -> None:
+    probs = np.array([[0.5, 0.5, 0.5], [0.5, 0.0, 0.0]])
+    out = combine_change_probabilities(probs, np.array([True, False]))
+    assert out == pytest.approx([0.875, 0.0])
