@@ -1,0 +1,294 @@
+"""VSGChangeDetection-v0: the Gymnasium contract, determinism, vector envs and bad input."""
+
+from __future__ import annotations
+
+import pickle
+import warnings
+from pathlib import Path
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import envs
+from envs.change_detection import EnvConfig, EpisodeError, VSGChangeDetectionEnv, pair_transform
+from envs.rooms import TRANSFORM_1, demo_dataset, demo_scene
+from vsg_sim.scene import Dataset
+
+MAX = 24
+
+
+def make(dataset: Dataset, **kw) -> VSGChangeDetectionEnv:
+    kw.setdefault("max_objects", MAX)
+    return VSGChangeDetectionEnv(dataset, **kw)
+
+
+def rollout(env: VSGChangeDetectionEnv, seed: int) -> list:
+    obs, info = env.reset(seed=seed)
+    out = [obs, info["prior_id"], info["realised_id"]]
+    rng = np.random.default_rng(seed)
+    done = False
+    while not done:
+        a = int(rng.choice(np.flatnonzero(env.action_masks())))
+        obs, r, term, trunc, info = env.step(a)
+        out += [a, obs, r, term, trunc, info["trajectory"], info["sim_steps"]]
+        done = term or trunc
+    return out
+
+
+def assert_same(a, b) -> None:
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        if isinstance(x, dict):
+            assert x.keys() == y.keys()
+            for k in x:
+                np.testing.assert_array_equal(x[k], y[k])
+        elif isinstance(x, np.ndarray):
+            np.testing.assert_array_equal(x, y)
+        else:
+            assert x == y
+
+
+def test_check_env_passes_with_warnings_as_errors(dataset: Dataset) -> None:
+    # check_env samples unmasked actions: padded rows and repeats become no-op steps
+    env = make(dataset, invalid_action="noop")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_check_env_passes_on_the_raising_default_when_every_action_is_valid(
+    dataset: Dataset,
+) -> None:
+    # one pair whose 13 objects fill the action space exactly: every sampled action is valid
+    env = make(dataset, pair=("demo0", "demo0-r1"), max_objects=13)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_noop_invalid_actions_change_nothing(dataset: Dataset) -> None:
+    env = make(dataset, invalid_action="noop")
+    obs0, _ = env.reset(seed=0)
+    obs, r, term, _trunc, info = env.step(MAX - 1)
+    assert info["invalid_action"] and r == 0.0 and not term
+    for k in obs0:
+        np.testing.assert_array_equal(obs0[k], obs[k])
+
+
+def test_registered_with_a_string_entry_point_once(dataset: Dataset) -> None:
+    spec = gymnasium.spec(envs.ENV_ID)
+    assert spec.entry_point == "envs.change_detection:VSGChangeDetectionEnv"
+    envs.register()  # a second registration is a no-op
+    env = gymnasium.make(envs.ENV_ID, dataset=dataset, max_objects=MAX)
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    assert isinstance(env.unwrapped, VSGChangeDetectionEnv)
+    env.close()
+
+
+def test_same_seed_rollouts_are_identical(dataset: Dataset) -> None:
+    assert_same(rollout(make(dataset), 3), rollout(make(dataset), 3))
+    env = make(dataset)
+    first = rollout(env, 5)
+    assert_same(first, rollout(env, 5))  # also when the episode's world comes from the cache
+
+
+def test_reward_is_minus_the_distance_driven_and_episode_ends(dataset: Dataset) -> None:
+    env = make(dataset)
+    obs, info = env.reset(seed=1)
+    total, term, trunc = 0.0, False, False
+    while not (term or trunc):
+        a = int(np.flatnonzero(env.action_masks())[0])
+        obs, r, term, trunc, info = env.step(a)
+        assert r == -info["distance"] and info["distance"] >= 0
+        traj = np.asarray(info["trajectory"])
+        steps = np.linalg.norm(np.diff(traj[:, :2], axis=0), axis=1).sum()
+        assert info["distance"] == pytest.approx(steps)
+        total += info["distance"]
+        assert obs["distance"][0] == pytest.approx(total, rel=1e-6)
+        assert info["sim_steps"] > 0 or info["distance"] == 0
+    assert info["total_distance"] == pytest.approx(total)
+    if term:
+        assert info["changes_found"] >= info["n_required"]
+    else:
+        assert trunc and obs["visited"][: len(env.object_ids)].all()
+
+
+def test_noise_free_episode_finds_every_change_when_all_objects_are_visited(
+    dataset: Dataset,
+) -> None:
+    env = make(dataset)
+    _, info = env.reset(seed=0, options={"pair": ("demo0-r1", "demo0-r2")})
+    assert info["num_changes"] == 6
+    for a in range(len(env.object_ids)):
+        _obs, _r, term, _trunc, info = env.step(a)
+        if term:
+            break
+    assert term and info["changes_found"] == 6 and info["false_detections"] == 0
+
+
+def test_pickle_round_trip_continues_identically(dataset: Dataset) -> None:
+    env = make(dataset)
+    env.reset(seed=2)
+    env.step(int(np.flatnonzero(env.action_masks())[0]))
+    clone = pickle.loads(pickle.dumps(env))
+    a = int(np.flatnonzero(env.action_masks())[0])
+    o1, r1, *_ = env.step(a)
+    o2, r2, *_ = clone.step(a)
+    assert r1 == r2
+    for k in o1:
+        np.testing.assert_array_equal(o1[k], o2[k])
+
+
+def _factory(ds: Dataset):
+    return lambda: VSGChangeDetectionEnv(ds, max_objects=MAX)
+
+
+@pytest.mark.parametrize(
+    "vector_cls", [gymnasium.vector.SyncVectorEnv, gymnasium.vector.AsyncVectorEnv]
+)
+def test_vector_envs_batch_observations(dataset: Dataset, vector_cls) -> None:
+    venv = vector_cls([_factory(dataset) for _ in range(2)])
+    try:
+        obs, _ = venv.reset(seed=[0, 1])
+        assert obs["centroids"].shape == (2, MAX, 3) and obs["valid"].shape == (2, MAX)
+        actions = np.array([0, 1])
+        obs, r, _term, _trunc, _info = venv.step(actions)
+        assert r.shape == (2,) and (r <= 0).all()
+        assert obs["visited"][0, 0] == 1 and obs["visited"][1, 1] == 1
+    finally:
+        venv.close()
+
+
+def test_render_rgb_array_top_down(dataset: Dataset) -> None:
+    env = make(dataset, render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame is not None and frame.shape == (320, 320, 3) and frame.dtype == np.uint8
+    assert frame.std() > 5  # not a blank image
+    env.close()
+
+
+def test_planner_view_of_the_prior_map(dataset: Dataset) -> None:
+    env = make(dataset)
+    obs, _ = env.reset(seed=0)
+    n = len(env.object_ids)
+    assert obs["valid"].sum() == n and env.action_masks().sum() == n
+    d = env.distance_matrix()
+    assert d.shape == (n + 1, n + 1) and np.isfinite(d).all()
+    np.testing.assert_allclose(d, d.T)
+    assert env.viewpoints().shape == (n, 2)
+    ids = env.prior_scan.objects.instance_ids
+    assert set(env.object_ids) <= set(ids)
+
+
+def test_bad_actions_raise_clear_errors(dataset: Dataset) -> None:
+    env = make(dataset)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(0)
+    env.reset(seed=0)
+    n = len(env.object_ids)
+    with pytest.raises(ValueError, match="out of range"):
+        env.step(n)
+    with pytest.raises(ValueError, match="out of range"):
+        env.step(-1)
+    with pytest.raises(ValueError, match="integer"):
+        env.step(0.5)
+    env.step(0)
+    with pytest.raises(ValueError, match="already visited"):
+        env.step(0)
+
+
+def test_bad_episode_requests_raise_clear_errors(dataset: Dataset) -> None:
+    env = make(dataset)
+    with pytest.raises(EpisodeError, match="n=99 is larger"):
+        env.reset(seed=0, options={"pair": ("demo0", "demo0-r1"), "n": 99})
+    with pytest.raises(EpisodeError, match="at least 99 changes"):
+        env.reset(seed=0, options={"n": 99})
+    with pytest.raises(ValueError, match="unknown reset options"):
+        env.reset(seed=0, options={"scene": "demo0"})
+    with pytest.raises(EpisodeError, match="no 'test' scenes"):
+        make(demo_dataset(1, split="train")).reset(seed=0)
+    with pytest.raises(EpisodeError, match="more than max_objects=4"):
+        make(dataset, max_objects=4).reset(seed=0)
+    env = make(dataset, max_objects=4, too_many_objects="truncate", n=1)
+    obs, info = env.reset(seed=0, options={"pair": ("demo0-r1", "demo0-r2")})
+    assert info["num_objects"] == 4 and obs["valid"].sum() == 4
+    with pytest.raises(TypeError, match="unknown VSGChangeDetectionEnv options"):
+        make(dataset, max_object=3)
+    with pytest.raises(ValueError, match="max_objects"):
+        EnvConfig(max_objects=0)
+    with pytest.raises(ValueError, match="epsilon"):
+        EnvConfig(sensor=EnvConfig().sensor.__class__(epsilon=0.2))
+
+
+def test_n_option_sets_the_termination(dataset: Dataset) -> None:
+    env = make(dataset)
+    _, info = env.reset(seed=0, options={"pair": ("demo0-r1", "demo0-r2"), "n": 1})
+    assert info["n_required"] == 1
+    term = False
+    for a in range(len(env.object_ids)):
+        _, _, term, trunc, info = env.step(a)
+        if term or trunc:
+            break
+    assert term and info["changes_found"] == 1
+
+
+def test_frames_without_transforms_need_an_explicit_choice() -> None:
+    short = Dataset((demo_scene("demo0", with_transforms=False),), demo_dataset(1).taxonomy_digest)
+    with pytest.raises(EpisodeError, match="no transform to the reference"):
+        make(short).reset(seed=0, options={"pair": ("demo0", "demo0-r1")})
+    env = make(short, n=1)
+    env_tf = VSGChangeDetectionEnv(
+        short, max_objects=MAX, scan_transforms={"demo0-r1": TRANSFORM_1}
+    )
+    _, info = env_tf.reset(seed=0, options={"pair": ("demo0", "demo0-r1"), "n": 1})
+    assert info["realised_id"] == "demo0-r1"
+    t = pair_transform(short.scenes[0], "demo0", "demo0-r1", {"demo0-r1": TRANSFORM_1})
+    np.testing.assert_allclose(t, TRANSFORM_1)
+    assert env.config.unknown_transform == "error"
+
+
+def test_reads_a_3rscan_folder(tiny_root: Path) -> None:
+    env = VSGChangeDetectionEnv(
+        tiny_root, max_objects=MAX, split="train", unknown_transform="identity"
+    )
+    try:
+        obs, info = env.reset(seed=0)
+    except EpisodeError as exc:  # the tiny fixture may hold no pair with a change
+        pytest.skip(str(exc))
+    assert obs["valid"].sum() == info["num_objects"]
+
+
+@pytest.fixture(scope="module")
+def synthetic_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from vsg_sim.synth import SynthConfig, write_synthetic
+
+    return write_synthetic(
+        tmp_path_factory.mktemp("synth") / "data", SynthConfig(num_scenes=12, seed=3)
+    )
+
+
+def test_synthetic_test_split_places_short_form_rescans_with_the_sidecar(
+    synthetic_root: Path,
+) -> None:
+    # test rescans carry no transform in 3RScan.json; the generator's sidecar supplies it
+    env = gymnasium.make(envs.ENV_ID, dataset=synthetic_root, max_objects=96).unwrapped
+    agree = observed = 0
+    for seed in range(3):
+        _, info = env.reset(seed=seed)
+        assert info["num_changes"] >= 1
+        truth = env._layout.true_changed
+        env._n_required = 10**6  # visit every object
+        for a in range(len(env.object_ids)):
+            _, _, _, trunc, info = env.step(a)
+            r = info["reading"]
+            if r.observed:
+                observed += 1
+                agree += r.changed == truth[a]
+            if trunc:
+                break
+    assert observed >= 30
+    assert agree / observed >= 0.95  # the sensor decides from what it sees, not from labels
