@@ -133,10 +133,11 @@ class EnvConfig:
 
 
 @lru_cache(maxsize=4)
-def _load_dataset(root: str) -> Dataset:
+def _load_dataset(root: str, split: str) -> Dataset:
+    """Only the split the env draws from: a third of the memory of the whole default set."""
     from vsg_sim.rscan import load_dataset
 
-    return load_dataset(Path(root))
+    return load_dataset(Path(root), splits=(split,))
 
 
 @lru_cache(maxsize=4)
@@ -375,7 +376,7 @@ class VSGChangeDetectionEnv(gym.Env[dict[str, np.ndarray], np.int64]):
                 self._dataset = arg
             else:
                 root = Path(default_dataset_root() if arg is None else arg).resolve()
-                self._dataset = _load_dataset(str(root))
+                self._dataset = _load_dataset(str(root), self.config.split)
                 for sid, t in _sidecar_transforms(str(root)).items():
                     self._scan_transforms.setdefault(sid, t)
         return self._dataset

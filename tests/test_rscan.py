@@ -267,3 +267,10 @@ def test_subset_with_wrong_predicate_name(tmp_path: Path) -> None:
         DatasetError, match=r"scan s: relationship \[1, 2, 14\] is named 'standing on'"
     ):
         read_3dssg_subset(tmp_path / "sub.json")
+
+
+def test_split_filter(tiny_root: Path) -> None:
+    d = load_dataset(tiny_root, splits=("test",))
+    assert [s.scene_id for s in d] == ["ref-t"]
+    with pytest.raises(DatasetError, match="unknown splits"):
+        load_dataset(tiny_root, splits=("val",))

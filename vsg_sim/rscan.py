@@ -18,7 +18,7 @@ Every problem is reported as :class:`DatasetError` naming the file, scan and obj
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable, Mapping
+from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -338,6 +338,7 @@ def load_dataset(
     *,
     validate: bool = True,
     progress: bool = False,
+    splits: Collection[str] | None = None,
 ) -> Dataset:
     """Read a 3RScan-format data set root into a :class:`~vsg_sim.scene.Dataset`.
 
@@ -346,12 +347,15 @@ def load_dataset(
         taxonomy: the classes, attributes and predicates to index by (default: the project's).
         validate: run :meth:`Scene.validate` on every scene.
         progress: show a progress bar over scenes.
+        splits: read only the scenes of these splits (``None``: all); saves time and memory.
 
     Raises:
         DatasetError: naming the file, scan and object of the first problem found.
     """
     root = Path(root)
     taxonomy = taxonomy or default_taxonomy()
+    if splits is not None and (bad := sorted(set(splits) - set(SPLITS))):
+        raise DatasetError(f"unknown splits {bad}; expected some of {SPLITS}")
     if not root.is_dir():
         raise DatasetError(f"{root}: data set folder not found")
     scenes_path = root / SCENES_FILE
@@ -388,6 +392,8 @@ def load_dataset(
         split = _require(entry, "type", where)
         if split not in SPLITS:
             raise DatasetError(f"{where}: 'type' is {split!r}, expected one of {SPLITS}")
+        if splits is not None and split not in splits:
+            continue
         rescan_entries = _require(entry, "scans", where)
         if not isinstance(rescan_entries, list):
             raise DatasetError(f"{where}: 'scans' must be a list")
