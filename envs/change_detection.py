@@ -402,10 +402,12 @@ class VSGChangeDetectionEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         ]
         return np.array(rows, dtype=np.int64)
 
-    def _true_changes(
+    def true_changes(
         self, scene: Scene, prior_id: str, realised_id: str
     ) -> tuple[NDArray[np.int64], BoolArray]:
-        """Inspectable prior rows and whether each truly changed (any defined label; cached)."""
+        """Inspectable prior rows and whether each truly changed (any defined label; cached).
+
+        Ground truth: for benchmarks and oracles choosing pairs, never for planners."""
         key = (scene.scene_id, prior_id, realised_id)
         hit = self._labels_cache.get(key)
         if hit is None:
@@ -431,7 +433,7 @@ class VSGChangeDetectionEnv(gym.Env[dict[str, np.ndarray], np.int64]):
 
     def _build_layout(self, scene: Scene, prior_id: str, realised_id: str) -> _Layout:
         cfg = self.config
-        rows, true_changed = self._true_changes(scene, prior_id, realised_id)
+        rows, true_changed = self.true_changes(scene, prior_id, realised_id)
         t = pair_transform(
             scene, prior_id, realised_id, self._scan_transforms, cfg.unknown_transform
         )
@@ -535,7 +537,7 @@ class VSGChangeDetectionEnv(gym.Env[dict[str, np.ndarray], np.int64]):
                 key = (scene.scene_id, prior_id, realised_id)
                 if key in self._unusable:
                     continue
-                _, changed = self._true_changes(scene, prior_id, realised_id)
+                _, changed = self.true_changes(scene, prior_id, realised_id)
                 if int(changed.sum()) < need:
                     continue
                 try:
@@ -740,6 +742,29 @@ class VSGChangeDetectionEnv(gym.Env[dict[str, np.ndarray], np.int64]):
     def robot_pose(self) -> FloatArray:
         return self._require_layout().base.pose()
 
+    def detectable_changes(self) -> BoolArray:
+        """(N,) ground truth for benchmarks and oracles, never for planners: object ``i`` truly
+        changed AND the noiseless sensor placed at its viewpoint reports the change.
+
+        Changes that no viewpoint can see (inside a cabinet, behind furniture) are not
+        detectable by any planner; a benchmark counts only these as the trial's changes.
+        """
+        layout = self._require_layout()
+        out = np.zeros(len(layout.object_ids), dtype=bool)
+        height = float(layout.base.sensor_origin()[2])
+        quiet = np.random.default_rng(0)  # never touches self.np_random
+        for k in np.flatnonzero(layout.true_changed):
+            vp = self._viewpoint(int(k))
+            xy = vp.xy if vp is not None else layout.prior.centroids[layout.prior_rows[k], :2]
+            # where the base really gets to: moved furniture may wall off the viewpoint
+            goal = self._reachable_goal(self._start_xy, xy)
+            if goal is None:
+                continue
+            xy = layout.real_planner.cell_xy(goal)
+            origin = np.array([xy[0], xy[1], height])
+            out[k] = layout.sensor.sense(origin, int(layout.prior_rows[k]), quiet).true_changed
+        return out
+
     def viewpoints(self) -> FloatArray:
         """(N, 2) the x, y each object is inspected from (planned on the prior map)."""
         layout = self._require_layout()
@@ -810,26 +835,35 @@ class VSGChangeDetectionEnv(gym.Env[dict[str, np.ndarray], np.int64]):
             )
         return layout.viewpoints[k]
 
+    def _reachable_goal(self, here: FloatArray, goal_xy: FloatArray) -> int | None:
+        """The realised-grid cell the base drives to for ``goal_xy``: the goal itself, or the
+        nearest free cell of the component the base is in (``None``: nowhere to go)."""
+        planner = self._require_layout().real_planner
+        hr, hc = planner.grid.cell_of(here)
+        comp = int(planner.labels[planner.grid.index(hr, hc)])
+        if comp < 0:
+            near = planner.nearest_free(here)
+            comp = int(planner.labels[near]) if near is not None else -1
+        if comp < 0:
+            return None
+        r, c = planner.grid.cell_of(goal_xy)
+        goal = planner.grid.index(r, c)
+        if int(planner.labels[goal]) != comp:
+            near = planner.nearest_free(goal_xy, comp)
+            if near is None:
+                return None
+            goal = near
+        return int(goal)
+
     def _drive_to(self, goal_xy: FloatArray) -> DriveResult:
         """Plan on the realised grid (the base's local obstacle view) and drive."""
         layout = self._require_layout()
         planner = layout.real_planner
         base = layout.base
         here = base.pose()[:2]
-        hr, hc = planner.grid.cell_of(here)
-        comp = int(planner.labels[planner.grid.index(hr, hc)])
-        if comp < 0:
-            near = planner.nearest_free(here)
-            comp = int(planner.labels[near]) if near is not None else -1
-        r, c = planner.grid.cell_of(goal_xy)
-        goal = planner.grid.index(r, c)
-        if comp < 0:
+        goal = self._reachable_goal(here, goal_xy)
+        if goal is None:
             return base.drive(np.zeros((0, 2)))
-        if int(planner.labels[goal]) != comp:
-            near = planner.nearest_free(goal_xy, comp)
-            if near is None:
-                return base.drive(np.zeros((0, 2)))
-            goal = near
         path = planner.path(here, goal)
         if path is None:
             return base.drive(np.zeros((0, 2)))
