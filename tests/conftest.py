@@ -22,3 +22,13 @@ def shared_public() -> Path:
     if not (SHARED_PUBLIC / "3RScan.json").exists():
         pytest.skip(f"real 3RScan metadata not found at {SHARED_PUBLIC}")
     return SHARED_PUBLIC
+
+
+@pytest.fixture(scope="session")
+def synthetic_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A small synthetic 3RScan folder (12 scenes, seed 3), shared by env and benchmark tests."""
+    from vsg_sim.synth import SynthConfig, write_synthetic
+
+    return write_synthetic(
+        tmp_path_factory.mktemp("synth") / "data", SynthConfig(num_scenes=12, seed=3)
+    )

@@ -262,15 +262,6 @@ def test_reads_a_3rscan_folder(tiny_root: Path) -> None:
     assert obs["valid"].sum() == info["num_objects"]
 
 
-@pytest.fixture(scope="module")
-def synthetic_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from vsg_sim.synth import SynthConfig, write_synthetic
-
-    return write_synthetic(
-        tmp_path_factory.mktemp("synth") / "data", SynthConfig(num_scenes=12, seed=3)
-    )
-
-
 def test_synthetic_test_split_places_short_form_rescans_with_the_sidecar(
     synthetic_root: Path,
 ) -> None:
