@@ -83,7 +83,7 @@ def test_invariant_edges_unchanged_by_yaw_and_translation() -> None:
 
 def test_single_object_graph_has_no_edges() -> None:
     one = make_scan("one", class_ids=[5], centroids=[[0, 0, 0]])
-    spec = fit_embedding([four_node_scan()], TAX, EmbeddingConfig(dim=3))
+    spec = fit_embedding([four_node_scan()], TAX, EmbeddingConfig(encoding="pca", dim=3))
     g = scan_graph(one, spec)
     assert g.x.shape == (1, 3)
     assert g.edge_index.shape == (2, 0)
@@ -94,7 +94,7 @@ def test_pca_fit_on_training_scans_only_and_deterministic() -> None:
     rng = np.random.default_rng(0)
     train = [random_scan(rng, f"tr{i}", 8) for i in range(6)]
     test_scan = make_scan("te", class_ids=[200, 201, 202], centroids=np.eye(3).tolist())
-    cfg = EmbeddingConfig(dim=5)
+    cfg = EmbeddingConfig(encoding="pca", dim=5)
     spec = fit_embedding(train, TAX, cfg)
     spec_again = fit_embedding([*train, train[0]], TAX, cfg)  # a scan counted once
     assert spec.digest() == spec_again.digest()
@@ -126,13 +126,13 @@ def test_coarse_levels_and_dim_cap_warns() -> None:
         spec = fit_embedding([scan], TAX, EmbeddingConfig(level=level, encoding="binary"))  # type: ignore[arg-type]
         assert spec.node_dim == groups + TAX.num_attributes
     with pytest.warns(UserWarning, match="exceeds"):
-        spec = fit_embedding([scan], TAX, EmbeddingConfig(level="eigen13", dim=120))
+        spec = fit_embedding([scan], TAX, EmbeddingConfig(level="eigen13", encoding="pca", dim=120))
     assert spec.node_dim == 14 + TAX.num_attributes
 
 
 def test_spec_round_trip_and_geometry_option() -> None:
     scan = four_node_scan()
-    spec = fit_embedding([scan], TAX, EmbeddingConfig(dim=3, node_geometry=True))
+    spec = fit_embedding([scan], TAX, EmbeddingConfig(encoding="pca", dim=3, node_geometry=True))
     back = EmbeddingSpec.from_dict(spec.to_dict())
     assert back.digest() == spec.digest()
     assert back.layout == spec.layout
@@ -160,7 +160,7 @@ def test_config_validation(kwargs: dict) -> None:
 
 def test_bad_inputs_raise_clear_errors() -> None:
     scan = four_node_scan()
-    spec = fit_embedding([scan], TAX, EmbeddingConfig(dim=3))
+    spec = fit_embedding([scan], TAX, EmbeddingConfig(encoding="pca", dim=3))
     bad = make_scan("bad", class_ids=[1, 2], centroids=[[0, 0, 0], [1, 1, 1]])
     object.__setattr__(bad.objects, "class_ids", np.array([1, 999], dtype=np.int64))
     with pytest.raises(EmbeddingError, match="class id 999"):
@@ -171,3 +171,25 @@ def test_bad_inputs_raise_clear_errors() -> None:
     labelled = with_labels(g, np.ones((4, 3)), np.ones((4, 3)), p_true=np.full((4, 3), 0.5))
     assert labelled.x is g.x and labelled.y.sum() == 12 and g.y.sum() == 0
     assert labelled.p_true.shape == (4, 3)
+
+
+def test_collate_matches_pyg_batch() -> None:
+    from torch_geometric.data import Batch
+
+    from vsg_sim.embedding import collate_graphs
+
+    rng = np.random.default_rng(4)
+    scans = [random_scan(rng, f"c{i}", n) for i, n in enumerate((3, 1, 5))]
+    spec = fit_embedding(
+        scans, TAX, EmbeddingConfig(encoding="pca", dim=4, tau_m=2.0, tau_percentile=None)
+    )
+    graphs = [
+        with_labels(scan_graph(s, spec), np.ones((len(s.objects), 3)), np.ones((len(s.objects), 3)))
+        for s in scans
+    ]
+    ours, ref = collate_graphs(graphs), Batch.from_data_list(graphs)
+    for k in ("x", "edge_index", "edge_attr", "y", "mask", "cls", "geom", "batch", "ptr"):
+        assert torch.equal(ours[k], ref[k]), k
+    assert ours.num_graphs == 3 and "p_true" not in ours
+    with pytest.raises(EmbeddingError):
+        collate_graphs([])

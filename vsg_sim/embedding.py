@@ -76,7 +76,8 @@ class EmbeddingConfig:
 
     Attributes:
         level: taxonomy level of the class one-hot.
-        encoding: ``"pca"`` (projection fitted on training scans) or ``"binary"``.
+        encoding: ``"binary"`` (default: the raw vector, which beat PCA 120 and PCA 48 on the
+            synthetic validation split) or ``"pca"`` (projection fitted on training scans).
         dim: number of principal components for ``encoding="pca"`` (120 and 48 in the paper).
             If it exceeds the raw vector length the fit keeps all components and warns.
         tau_m: edge distance threshold in metres; exactly one of ``tau_m`` and
@@ -88,7 +89,7 @@ class EmbeddingConfig:
     """
 
     level: GroupLevel = "full"
-    encoding: NodeEncoding = "pca"
+    encoding: NodeEncoding = "binary"
     dim: int = 120
     tau_m: float | None = None
     tau_percentile: float | None = 75.0
@@ -113,7 +114,9 @@ class EmbeddingConfig:
         if self.tau_m is not None and not (np.isfinite(self.tau_m) and self.tau_m >= 0):
             raise EmbeddingError(f"tau_m must be a finite distance >= 0 m, got {self.tau_m!r}")
         if self.tau_percentile is not None and not 0.0 <= self.tau_percentile <= 100.0:
-            raise EmbeddingError(f"tau_percentile must lie in [0, 100], got {self.tau_percentile!r}")
+            raise EmbeddingError(
+                f"tau_percentile must lie in [0, 100], got {self.tau_percentile!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -331,8 +334,9 @@ def fit_embedding(
     if config.encoding == "pca":
         mean = raw.mean(axis=0)
         centred = raw - mean
-        cov = centred.T @ centred / max(len(raw) - 1, 1)
-        evals, evecs = np.linalg.eigh(cov)
+        cov = _matmul(centred.T, centred) / max(len(raw) - 1, 1)
+        evals_t, evecs_t = torch.linalg.eigh(torch.from_numpy(cov))
+        evals, evecs = evals_t.numpy(), evecs_t.numpy()
         order = np.argsort(evals)[::-1]
         evals, evecs = np.clip(evals[order], 0.0, None), evecs[:, order]
         d = config.dim
@@ -345,7 +349,7 @@ def fit_embedding(
             d = raw_dim
         evecs = evecs[:, :d]
         flip = np.sign(evecs[np.argmax(np.abs(evecs), axis=0), np.arange(d)])
-        components = evecs * np.where(flip == 0, 1.0, flip)
+        components = np.ascontiguousarray(evecs * np.where(flip == 0, 1.0, flip))
         total = float(evals.sum())
         evr = evals[:d] / total if total > 0 else np.zeros(d)
         node_dim = d
@@ -401,10 +405,20 @@ def embed_nodes(scan: Scan, spec: EmbeddingSpec) -> NDArray[np.float32]:
     """(N, node_dim) float32 node embeddings of a scan."""
     lay = spec.layout
     raw = raw_node_vectors(scan, spec.group_ids, lay.num_groups, spec.config.use_attributes)
-    x = raw if spec.components is None else (raw - spec.mean) @ spec.components
+    if spec.components is None:
+        x = raw
+    else:  # torch, not numpy: OpenBLAS threads fight torch's OpenMP pool (~200x slower here)
+        x = _matmul(raw - spec.mean, spec.components)
     if lay.node_geometry:
         x = np.concatenate([x, node_geometry(scan)], axis=1)
     return x.astype(np.float32)
+
+
+def _matmul(a: np.ndarray, b: np.ndarray) -> NDArray[np.float64]:
+    """``a @ b`` in float64 through torch (see :func:`embed_nodes`)."""
+    return (
+        torch.from_numpy(np.ascontiguousarray(a)) @ torch.from_numpy(np.ascontiguousarray(b))
+    ).numpy()
 
 
 def build_edges(
@@ -489,7 +503,10 @@ def scan_graph(
         ``y``/``mask`` (N, 3), ``cls`` (N,), ``instance_ids`` (N,), ``geom`` (N, 4).
     """
     _check_scan(scan, len(spec.group_ids), num_attributes)
-    if spec.config.use_attributes and scan.objects.attributes.shape[1] != spec.layout.num_attributes:
+    if (
+        spec.config.use_attributes
+        and scan.objects.attributes.shape[1] != spec.layout.num_attributes
+    ):
         raise EmbeddingError(
             f"scan {scan.scan_id}: {scan.objects.attributes.shape[1]} attribute bits, the "
             f"embedding expects {spec.layout.num_attributes}"
@@ -540,3 +557,29 @@ def with_labels(
     for k, v in extra.items():
         out[k] = v
     return out
+
+
+#: Node-level tensors concatenated by :func:`collate_graphs` (``p_true`` when every graph has it).
+NODE_KEYS: tuple[str, ...] = ("x", "y", "mask", "cls", "instance_ids", "geom")
+
+
+def collate_graphs(graphs: Sequence[Data]) -> Data:
+    """Batch graphs into one disconnected graph, like ``Batch.from_data_list`` but ~3x faster.
+
+    Returns a ``Data`` with the node tensors of :data:`NODE_KEYS` (and ``p_true`` if every
+    graph has it) concatenated, ``edge_index`` offset per graph, ``edge_attr`` concatenated,
+    ``batch`` (N,) graph index per node, ``ptr`` (B + 1,) node offsets and ``num_graphs``.
+    """
+    if not graphs:
+        raise EmbeddingError("collate_graphs needs at least one graph")
+    counts = torch.tensor([int(g.num_nodes) for g in graphs], dtype=torch.long)
+    ptr = torch.zeros(len(graphs) + 1, dtype=torch.long)
+    ptr[1:] = torch.cumsum(counts, 0)
+    keys = [k for k in NODE_KEYS if k in graphs[0]]
+    if all("p_true" in g for g in graphs):
+        keys.append("p_true")
+    out = {k: torch.cat([g[k] for g in graphs]) for k in keys}
+    out["edge_index"] = torch.cat([g.edge_index + ptr[i] for i, g in enumerate(graphs)], dim=1)
+    out["edge_attr"] = torch.cat([g.edge_attr for g in graphs])
+    out["batch"] = torch.repeat_interleave(torch.arange(len(graphs)), counts)
+    return Data(**out, ptr=ptr, num_nodes=int(ptr[-1]), num_graphs=len(graphs))

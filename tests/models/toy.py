@@ -66,3 +66,42 @@ def random_scan(rng: np.random.Generator, scan_id: str, n: int, num_classes: int
     cls = rng.integers(0, num_classes, size=n)
     pos = rng.uniform(0, 4, size=(n, 3))
     return make_scan(scan_id, [int(c) for c in cls], pos.tolist())
+
+
+def planted_dataset(
+    num_scenes: int = 24, num_objects: int = 8, seed: int = 0, taxonomy: Taxonomy | None = None
+):  # -> Dataset (imported lazily to keep this helper light)
+    """Scenes whose rescan removes every object of class 3 that lies within 1 m of a class-10
+    object, and nothing else (a rule only a model with graph context can learn).
+
+    Each scene: a reference and one rescan (identity alignment). Scenes alternate train /
+    validation / test as 4:1:1.
+    """
+    from vsg_sim.scene import Dataset, RescanAnnotation, Scene
+
+    tax = taxonomy or default_taxonomy()
+    rng = np.random.default_rng(seed)
+    scenes = []
+    for s in range(num_scenes):
+        cls = rng.choice([3, 10, 20], size=num_objects, p=[0.5, 0.25, 0.25])
+        pos = np.column_stack([rng.uniform(0, 4, size=(num_objects, 2)), np.zeros(num_objects)])
+        near = np.linalg.norm(pos[:, None] - pos[None], axis=-1) < 1.0
+        removed = (cls == 3) & (near & (cls[None, :] == 10)).any(axis=1)
+        ref = make_scan(f"s{s}-ref", [int(c) for c in cls], pos.tolist(), taxonomy=tax)
+        keep = np.flatnonzero(~removed)
+        if len(keep) == 0:
+            keep = np.array([0])
+            removed[0] = False
+        res = Scan(f"s{s}-re", ref.objects.take(keep), Relationships.empty())
+        ann = RescanAnnotation(
+            scan_id=res.scan_id,
+            form="full",
+            transform=np.eye(4),
+            rigid_ids=np.zeros(0, dtype=np.int64),
+            rigid_transforms=np.zeros((0, 4, 4)),
+            nonrigid_ids=np.zeros(0, dtype=np.int64),
+            removed_ids=ref.objects.instance_ids[removed],
+        )
+        split = ("train", "train", "train", "train", "validation", "test")[s % 6]
+        scenes.append(Scene(ref.scan_id, split, ref, (res,), (ann,)))  # type: ignore[arg-type]
+    return Dataset(tuple(scenes), tax.digest())
