@@ -84,7 +84,9 @@ class TspConfig:
         exact_max_targets: ``"auto"`` uses the exact DP up to this many targets.
         time_limit_s: wall-clock budget of guided local search (``"ortools"``), seconds. The
             model build (a few ms) and the numpy polish come on top.
-        deterministic: replace the time limit with ``solution_limit`` (reproducible tours).
+        deterministic: reproducible tours: no time limits; ``"ortools"`` stops after
+            ``solution_limit`` solutions, ``"heuristic"`` after ``ils_iterations`` kicks, and
+            ``"auto"`` uses the heuristic above ``exact_max_targets``.
         solution_limit: number of GLS solutions in deterministic mode.
         polish: run the numpy 2-opt / Or-opt polish after OR-Tools.
         ils_iterations: maximum double-bridge kicks of the ``"heuristic"`` method.
@@ -562,7 +564,10 @@ def solve_open_path(
     cost = cost_full[np.ix_(sub_nodes, sub_nodes)]
     method = cfg.method
     if method == "auto":
-        method = "dp" if k <= cfg.exact_max_targets else "ortools"
+        # deterministic runs (benchmarks, tests) take the seeded numpy search above the DP:
+        # reproducible, and at these sizes as good as OR-Tools under a short time limit
+        large = "heuristic" if cfg.deterministic else "ortools"
+        method = "dp" if k <= cfg.exact_max_targets else large
     if method == "dp":
         if k > DP_HARD_LIMIT:
             raise ValueError(f"exact DP refuses {k} > {DP_HARD_LIMIT} targets; use 'ortools'")

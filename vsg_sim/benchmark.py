@@ -224,6 +224,7 @@ class _Worker:
 
     def run_episode(self, job: PairJob, n: int, planner_name: str, seed: int) -> EpisodeResult:
         from planners import GroundTruth, Observation, PlanningProblem, make_planner
+        from planners.tsp import TspConfig
 
         t0 = time.perf_counter()
         env = self.env
@@ -259,7 +260,10 @@ class _Worker:
             labels=tuple(prior.labels[int(r)] for r in rows),
             rng=np.random.default_rng(seed),
         )
-        planner = make_planner(planner_name, **kwargs)
+        # reproducible tours: the same seed gives the same numbers on any machine
+        planner = make_planner(
+            planner_name, tsp_config=TspConfig(deterministic=True, seed=seed), **kwargs
+        )
         truth = None
         if planner.reads_ground_truth:
             truth = GroundTruth(changed=env.detectable_changes(), true_probs=probs)
