@@ -283,3 +283,20 @@ def test_synthetic_test_split_places_short_form_rescans_with_the_sidecar(
                 break
     assert observed >= 30
     assert agree / observed >= 0.95  # the sensor decides from what it sees, not from labels
+
+
+def test_detectable_changes_are_found_by_visiting_them(synthetic_root: Path) -> None:
+    """Detectable changes are true changes, and driving to each one detects (nearly) all."""
+    env = gymnasium.make(envs.ENV_ID, dataset=synthetic_root, max_objects=96).unwrapped
+    found = total = 0
+    for seed in range(4):
+        env.reset(seed=seed)
+        detectable = env.detectable_changes()
+        assert not (detectable & ~env._layout.true_changed).any()
+        env._n_required = 10**6
+        for a in np.flatnonzero(detectable):
+            _, _, _, _, info = env.step(int(a))
+            found += bool(info["reading"].changed)
+            total += 1
+    assert total >= 4
+    assert found / total >= 0.9
