@@ -566,7 +566,7 @@ def solve_open_path(
     if method == "auto":
         # deterministic runs (benchmarks, tests) take the seeded numpy search above the DP:
         # reproducible, and at these sizes as good as OR-Tools under a short time limit
-        large = "heuristic" if cfg.deterministic else "ortools"
+        large: Method = "heuristic" if cfg.deterministic else "ortools"
         method = "dp" if k <= cfg.exact_max_targets else large
     if method == "dp":
         if k > DP_HARD_LIMIT:

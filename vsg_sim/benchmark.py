@@ -26,12 +26,11 @@ import argparse
 import csv
 import io
 import json
-import os
 import resource
 import sys
 import time
 from collections import defaultdict
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field, replace
 from multiprocessing import get_context
@@ -43,14 +42,13 @@ from tqdm import tqdm
 
 from vsg_sim import benchmark_metrics as bm
 from vsg_sim.fileio import (
-    OutputError,
     atomic_write_bytes,
     atomic_write_json,
     atomic_write_text,
     check_writable_dir,
 )
 from vsg_sim.scene import SPLITS, Dataset, Split
-from vsg_sim.taxonomy import TaxonomyError, suggest
+from vsg_sim.taxonomy import suggest
 from vsg_sim.variability import LabelConfig, pair_labels
 
 DEFAULT_PLANNERS = (
@@ -874,30 +872,21 @@ def config_from_args(args: argparse.Namespace) -> BenchmarkConfig:
     return config
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    from vsg_sim.data import EXPECTED_ERRORS
-    from vsg_sim.recording import RecordingError
-
-    args = build_parser().parse_args(argv)
-    try:
-        config = config_from_args(args)
-        doc = run_benchmark(config)
-    except (*EXPECTED_ERRORS, BenchmarkError, OutputError, RecordingError, TaxonomyError) as exc:
-        if os.environ.get("VSG_SIM_DEBUG"):
-            raise
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+def _run_cli(args: argparse.Namespace) -> int:
+    config = config_from_args(args)
+    doc = run_benchmark(config)
     print(format_summary(doc["summary"], config))
     print(
-        f"\nresults in {config.out}/ (results.json, episodes.csv, summary.md, distance_to_n.png, benchmark.rrd)"
+        f"\nresults in {config.out}/ (results.json, episodes.csv, summary.md, distance_to_n.png, "
+        "benchmark.rrd)"
     )
     return 0
 
 
-def _iter_planners() -> Iterator[str]:  # pragma: no cover - used by docs
-    from planners import available_planners
+def main(argv: Sequence[str] | None = None) -> int:
+    from vsg_sim.cli import run_command
 
-    yield from available_planners()
+    return run_command(_run_cli, build_parser().parse_args(argv))
 
 
 if __name__ == "__main__":

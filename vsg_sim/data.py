@@ -16,18 +16,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from vsg_sim.fileio import OutputError
-from vsg_sim.rscan import DatasetError, load_dataset
+from vsg_sim.cli import run_command
+from vsg_sim.rscan import load_dataset
 from vsg_sim.statistics import dataset_statistics, format_statistics
-from vsg_sim.taxonomy import TaxonomyError
 from vsg_sim.variability import POSITION_RULES, VARIABILITIES, LabelConfig, pair_labels
-
-EXPECTED_ERRORS = (DatasetError, TaxonomyError, OutputError, ValueError, FileNotFoundError)
 
 
 def _resolve_root(root: Path | None) -> Path:
@@ -163,13 +159,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    try:
-        return int(args.func(args))
-    except EXPECTED_ERRORS as exc:
-        if os.environ.get("VSG_SIM_DEBUG"):
-            raise
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    return run_command(args.func, args)
 
 
 if __name__ == "__main__":

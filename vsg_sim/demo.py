@@ -20,13 +20,10 @@ from vsg_sim.benchmark import (
     QUICK_N,
     QUICK_PAIRS,
     BenchmarkConfig,
-    BenchmarkError,
     format_summary,
     run_benchmark,
 )
-from vsg_sim.data import EXPECTED_ERRORS
-from vsg_sim.fileio import OutputError
-from vsg_sim.recording import RecordingError
+from vsg_sim.cli import EXPECTED_ERRORS
 from vsg_sim.rscan import load_dataset
 from vsg_sim.statistics import dataset_statistics, format_statistics
 
@@ -74,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
             f"\nbenchmark: {len(config.planners)} planners, n = {list(config.n_values)}, out {config.out}/"
         )
         doc = run_benchmark(config)
-    except (*EXPECTED_ERRORS, BenchmarkError, OutputError, RecordingError) as exc:
+    except EXPECTED_ERRORS as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(format_summary(doc["summary"], config))

@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -26,10 +25,10 @@ from typing import Any
 
 import torch
 
+from vsg_sim.cli import run_command
 from vsg_sim.evaluation import format_report, gap, predict_graphs, report
 from vsg_sim.models import get_model
 from vsg_sim.scene import Dataset, Split
-from vsg_sim.taxonomy import TaxonomyError
 from vsg_sim.training import Checkpoint, GroundTruth, load_checkpoint, make_splits, scene_graphs
 
 
@@ -160,14 +159,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        return run(args)
-    except (TaxonomyError, ValueError, FileNotFoundError) as exc:
-        if os.environ.get("VSG_SIM_DEBUG"):
-            raise
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    return run_command(run, build_parser().parse_args(argv))
 
 
 if __name__ == "__main__":

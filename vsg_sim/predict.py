@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -28,9 +27,10 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
+from vsg_sim.cli import run_command
 from vsg_sim.embedding import VARIABILITIES, scan_graph
 from vsg_sim.scene import Scan
-from vsg_sim.taxonomy import ASSETS_DIR, Taxonomy, TaxonomyError
+from vsg_sim.taxonomy import ASSETS_DIR, Taxonomy
 from vsg_sim.training import Checkpoint, CheckpointError, load_checkpoint
 
 #: The shipped default checkpoint.
@@ -177,14 +177,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        return run(args)
-    except (TaxonomyError, ValueError, FileNotFoundError) as exc:
-        if os.environ.get("VSG_SIM_DEBUG"):
-            raise
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    return run_command(run, build_parser().parse_args(argv))
 
 
 if __name__ == "__main__":

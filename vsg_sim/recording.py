@@ -150,6 +150,7 @@ def write_recording(
                 rec.set_time(TIMELINE_N, sequence=k + 1)
                 rec.log(f"{CURVES_MEAN}/{_safe(p)}", rr.Scalars(float(np.mean(vals))))
         rec.disconnect()
+        os.chmod(tmp, 0o644)  # mkstemp creates 0600
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

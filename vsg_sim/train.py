@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from collections.abc import Sequence
@@ -24,14 +23,14 @@ from typing import Any
 
 import torch
 
+from vsg_sim.cli import run_command
 from vsg_sim.embedding import EDGE_FRAMES, NODE_ENCODINGS, EmbeddingConfig
-from vsg_sim.fileio import OutputError, atomic_write_text
+from vsg_sim.fileio import atomic_write_text
 from vsg_sim.models import model_names
-from vsg_sim.taxonomy import GROUP_LEVELS, TaxonomyError
+from vsg_sim.taxonomy import GROUP_LEVELS
 from vsg_sim.training import POS_WEIGHTS, SAMPLINGS, TrainConfig
 from vsg_sim.variability import POSITION_RULES, LabelConfig
 
-EXPECTED_ERRORS = (TaxonomyError, OutputError, ValueError, FileNotFoundError)
 _T = TrainConfig()
 _E = EmbeddingConfig()
 _L = LabelConfig()
@@ -205,13 +204,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
     args.argv = argv
-    try:
-        return run(args)
-    except EXPECTED_ERRORS as exc:
-        if os.environ.get("VSG_SIM_DEBUG"):
-            raise
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    return run_command(run, args)
 
 
 if __name__ == "__main__":
