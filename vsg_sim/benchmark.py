@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import json
 import resource
 import sys
 import time
@@ -687,7 +686,9 @@ def write_outputs(
     atomic_write_text(out / "episodes.csv", buf.getvalue())
     atomic_write_text(out / "summary.md", format_summary(doc["summary"], config) + "\n")
     atomic_write_bytes(out / "distance_to_n.png", plot_distance_to_n(doc["summary"], config))
-    _write_recording(results, dataset, config, jobs, class_rates)
+    _write_recording(
+        results, dataset, config, jobs, class_rates, format_summary(doc["summary"], config)
+    )
 
 
 def plot_distance_to_n(summary: dict[str, Any], config: BenchmarkConfig) -> bytes:
@@ -732,6 +733,7 @@ def _write_recording(
     config: BenchmarkConfig,
     jobs: Sequence[PairJob],
     class_rates: np.ndarray,
+    summary_markdown: str,
 ) -> None:
     """Boxes coloured by DeltaVSG's combined change probability (by the class prior when the
     run uses no model), true changes, trajectories and curves of the first pairs."""
@@ -785,7 +787,7 @@ def _write_recording(
         config.out / "benchmark.rrd",
         records,
         list(config.planners),
-        summary_markdown=format_summary(json.loads(json.dumps(summarise(results, config))), config),
+        summary_markdown=summary_markdown,
         recording_id=f"vsg_sim-benchmark-seed{config.seed}",
     )
 
