@@ -104,7 +104,7 @@ class BenchmarkConfig:
             raise BenchmarkError("give at least one planner")
         for p in self.planners:
             if p not in known:
-                raise BenchmarkError(suggest(p, known, "planner").replace("planners", "planners"))
+                raise BenchmarkError(suggest(p, known, "planner"))
         if len(set(self.planners)) != len(self.planners):
             raise BenchmarkError(f"planners listed twice: {list(self.planners)}")
         if not self.n_values or any(not isinstance(n, int) or n < 1 for n in self.n_values):
@@ -181,7 +181,7 @@ class _Worker:
         import envs  # noqa: F401  (registers the env)
         from envs.change_detection import VSGChangeDetectionEnv
         from vsg_sim.predict import DEFAULT_CHECKPOINT, Predictor
-        from vsg_sim.synth import load_ground_truth
+        from vsg_sim.synth import GROUND_TRUTH_FILE, load_ground_truth
 
         self.config = config
         # the env reads its split of the folder and the synthetic sidecar's scan transforms
@@ -192,12 +192,10 @@ class _Worker:
             if MODEL_PLANNERS & set(config.planners)
             else None
         )
-        try:
-            self.truth: Any = load_ground_truth(root)
-        except (FileNotFoundError, ValueError, KeyError):
-            self.truth = None
-        from vsg_sim.synth import PairTruth  # noqa: F401  (type of self.truth.pair)
-
+        # the generator's true probabilities, on synthetic data only (a broken sidecar raises)
+        self.truth: Any = (
+            load_ground_truth(root) if (Path(root) / GROUND_TRUTH_FILE).exists() else None
+        )
         self.class_rates = class_rates
         self._predicted: dict[str, tuple[np.ndarray, np.ndarray]] = {}
 
@@ -264,7 +262,10 @@ class _Worker:
         truth = None
         if planner.reads_ground_truth:
             truth = GroundTruth(changed=env.detectable_changes(), true_probs=probs)
-        planner.reset(problem, ground_truth=truth) if truth is not None else planner.reset(problem)
+        if truth is None:
+            planner.reset(problem)
+        else:
+            planner.reset(problem, ground_truth=truth)
         obs = Observation.initial(len(ids))
         to_change: list[float] = []
         traj: list[tuple[float, float, float]] = []
@@ -481,7 +482,7 @@ OWN_PLANNER = "expected_distance"
 
 def _distance_table(
     results: Sequence[EpisodeResult], planners: Sequence[str]
-) -> tuple[list[int], dict[str, FloatMatrix]]:
+) -> tuple[list[int], dict[str, np.ndarray]]:
     """Trials (pair, n) in order and, per planner, D per trial (nan when not successful)."""
     trials = sorted({(r.pair, r.n) for r in results})
     index = {t: i for i, t in enumerate(trials)}
@@ -490,9 +491,6 @@ def _distance_table(
         if r.success:
             table[r.planner][index[(r.pair, r.n)]] = r.distance
     return [t[1] for t in trials], table
-
-
-FloatMatrix = np.ndarray
 
 
 def summarise(results: Sequence[EpisodeResult], config: BenchmarkConfig) -> dict[str, Any]:
