@@ -362,8 +362,11 @@ def plan_jobs(dataset: Dataset, config: BenchmarkConfig, inspectable: Any) -> li
     return jobs
 
 
-def _check_inputs(config: BenchmarkConfig) -> tuple[str, Dataset]:
-    """Everything that can fail fast, before any long work: data, model, output folder."""
+def _check_inputs(config: BenchmarkConfig) -> tuple[str, Dataset, Any]:
+    """Everything that can fail fast, before any long work: data, model, output folder.
+
+    Returns the data root, the data set and the DeltaVSG predictor (``None`` when no planner
+    of the run uses the model)."""
     from vsg_sim.predict import DEFAULT_CHECKPOINT, Predictor
     from vsg_sim.rscan import load_dataset
 
@@ -374,9 +377,10 @@ def _check_inputs(config: BenchmarkConfig) -> tuple[str, Dataset]:
         root = str(default_dataset_root())
     else:
         root = str(config.data)
+    predictor = None
     if MODEL_PLANNERS & set(config.planners):
         try:
-            Predictor.from_checkpoint(config.checkpoint or DEFAULT_CHECKPOINT)
+            predictor = Predictor.from_checkpoint(config.checkpoint or DEFAULT_CHECKPOINT)
         except Exception as exc:
             raise BenchmarkError(
                 f"cannot use checkpoint {config.checkpoint or DEFAULT_CHECKPOINT}: {exc}"
@@ -384,7 +388,7 @@ def _check_inputs(config: BenchmarkConfig) -> tuple[str, Dataset]:
     dataset = load_dataset(root)
     if not dataset.split(config.split):
         raise BenchmarkError(f"{root}: the data set has no {config.split!r} split")
-    return root, dataset
+    return root, dataset, predictor
 
 
 def run_benchmark(config: BenchmarkConfig, progress: bool = True) -> dict[str, Any]:
@@ -392,7 +396,7 @@ def run_benchmark(config: BenchmarkConfig, progress: bool = True) -> dict[str, A
     from envs.change_detection import EpisodeError, VSGChangeDetectionEnv
 
     t_start = time.perf_counter()
-    root, dataset = _check_inputs(config)
+    root, dataset, predictor = _check_inputs(config)
     from vsg_sim.taxonomy import default_taxonomy
 
     rates = class_change_rates(dataset, default_taxonomy().num_classes, LabelConfig())
@@ -446,7 +450,7 @@ def run_benchmark(config: BenchmarkConfig, progress: bool = True) -> dict[str, A
         "summary": summary,
         "episodes": [_episode_json(r) for r in results],
     }
-    write_outputs(doc, results, dataset, config, jobs, rates)
+    write_outputs(doc, results, dataset, config, jobs, rates, predictor)
     return doc
 
 
@@ -654,8 +658,10 @@ def write_outputs(
     config: BenchmarkConfig,
     jobs: Sequence[PairJob],
     class_rates: np.ndarray,
+    predictor: Any = None,
 ) -> None:
     out = config.out
+    summary_md = format_summary(doc["summary"], config)
     atomic_write_json(out / "results.json", doc)
     buf = io.StringIO()
     w = csv.writer(buf)
@@ -682,11 +688,9 @@ def write_outputs(
             ]
         )
     atomic_write_text(out / "episodes.csv", buf.getvalue())
-    atomic_write_text(out / "summary.md", format_summary(doc["summary"], config) + "\n")
+    atomic_write_text(out / "summary.md", summary_md + "\n")
     atomic_write_bytes(out / "distance_to_n.png", plot_distance_to_n(doc["summary"], config))
-    _write_recording(
-        results, dataset, config, jobs, class_rates, format_summary(doc["summary"], config)
-    )
+    _write_recording(results, dataset, config, jobs, class_rates, predictor, summary_md)
 
 
 def plot_distance_to_n(summary: dict[str, Any], config: BenchmarkConfig) -> bytes:
@@ -731,19 +735,14 @@ def _write_recording(
     config: BenchmarkConfig,
     jobs: Sequence[PairJob],
     class_rates: np.ndarray,
+    predictor: Any,
     summary_markdown: str,
 ) -> None:
     """Boxes coloured by DeltaVSG's combined change probability (by the class prior when the
     run uses no model), true changes, trajectories and curves of the first pairs."""
     from planners import combine_change_probabilities
-    from vsg_sim.predict import DEFAULT_CHECKPOINT, Predictor
     from vsg_sim.recording import EpisodeRecord, write_recording
 
-    predictor = (
-        Predictor.from_checkpoint(config.checkpoint or DEFAULT_CHECKPOINT)
-        if MODEL_PLANNERS & set(config.planners)
-        else None
-    )
     by_key: dict[tuple[int, int], dict[str, EpisodeResult]] = defaultdict(dict)
     for r in results:
         by_key[(r.pair, r.n)][r.planner] = r

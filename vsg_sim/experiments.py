@@ -390,53 +390,50 @@ def pr_curve(y: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return tp[last] / y.sum(), tp[last] / (tp[last] + fp[last])
 
 
-def _png(fig: Any) -> bytes:
+def _variability_figure(title: str, draw: Any, xlabel: str, ylabel: str, ylim: float) -> bytes:
+    """One panel per variability; ``draw(ax, k)`` fills panel ``k``. Returns PNG bytes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(VARIABILITIES), figsize=(15, 4.6))
+    for k, (ax, var) in enumerate(zip(axes, VARIABILITIES, strict=True)):
+        draw(ax, k)
+        ax.set_title(var)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.set_xlim(0, 1)
+        ax.set_ylim(0, ylim)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
     return buf.getvalue()
 
 
 def plot_pr_curves(preds: Mapping[str, Predictions], title: str) -> bytes:
     """One PR panel per variability with a curve per model; PNG bytes."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from vsg_sim.evaluation import auprc
 
-    fig, axes = plt.subplots(1, len(VARIABILITIES), figsize=(15, 4.6))
-    for k, (ax, var) in enumerate(zip(axes, VARIABILITIES, strict=True)):
+    def draw(ax: Any, k: int) -> None:
         for name, pr in preds.items():
             y, p = pr.column(k)
             r, prec = pr_curve(y, p)
             if len(r):
                 ax.step(r, prec, where="pre", label=f"{name} (AP {auprc(y, p):.3f})")
-        ax.set_title(var)
-        ax.set_xlabel("recall")
-        ax.set_ylabel("precision")
-        ax.set_xlim(0, 1)
-        ax.set_ylim(0, 1.02)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.suptitle(title)
-    fig.tight_layout()
-    data = _png(fig)
-    plt.close(fig)
-    return data
+
+    return _variability_figure(title, draw, "recall", "precision", 1.02)
 
 
 def plot_reliability(preds: Mapping[str, Predictions], title: str, bins: int = 10) -> bytes:
     """Reliability diagram (observed rate vs mean predicted probability) per variability."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from vsg_sim.evaluation import ece
 
-    fig, axes = plt.subplots(1, len(VARIABILITIES), figsize=(15, 4.6))
-    for k, (ax, var) in enumerate(zip(axes, VARIABILITIES, strict=True)):
+    def draw(ax: Any, k: int) -> None:
         ax.plot([0, 1], [0, 1], color="grey", linestyle="--", linewidth=1, label="calibrated")
         for name, pr in preds.items():
             y, p = pr.column(k)
@@ -445,18 +442,10 @@ def plot_reliability(preds: Mapping[str, Predictions], title: str, bins: int = 1
             mp, rate, count = reliability_curve(y, p, bins)
             ok = count > 0
             ax.plot(mp[ok], rate[ok], marker="o", label=f"{name} (ECE {ece(y, p, bins):.3f})")
-        ax.set_title(var)
-        ax.set_xlabel("mean predicted probability")
-        ax.set_ylabel("observed change rate")
-        ax.set_xlim(0, 1)
-        ax.set_ylim(0, 1)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.suptitle(title)
-    fig.tight_layout()
-    data = _png(fig)
-    plt.close(fig)
-    return data
+
+    return _variability_figure(
+        title, draw, "mean predicted probability", "observed change rate", 1.0
+    )
 
 
 # ---------------------------------------------------------------------------------------------
