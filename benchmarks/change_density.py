@@ -1,0 +1,40 @@
+"""How dense the changes are in the benchmark's pairs: the share of inspectable objects that changed.
+
+    python benchmarks/change_density.py [--split test]
+
+Prints, over the reference -> rescan pairs of the split of the default synthetic set, the mean
+and median share of inspectable prior objects (what the env offers as actions) that truly
+changed, and the mean number of inspectable objects. The README quotes it to explain why
+Coverage is hard to beat there.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from envs.change_detection import VSGChangeDetectionEnv
+from vsg_sim.synth import default_dataset_root
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--split", default="test")
+    args = parser.parse_args()
+    env = VSGChangeDetectionEnv(str(default_dataset_root()), split=args.split)
+    shares, counts = [], []
+    for scene in env.dataset.split(args.split):
+        for rescan in scene.rescans:
+            _, changed = env.true_changes(scene, scene.scene_id, rescan.scan_id)
+            shares.append(float(changed.mean()))
+            counts.append(len(changed))
+    print(f"{len(shares)} reference -> rescan pairs of the {args.split} split")
+    print(
+        f"changed share of inspectable objects: mean {np.mean(shares):.3f}, median {np.median(shares):.3f}"
+    )
+    print(f"inspectable objects per pair: mean {np.mean(counts):.1f}")
+
+
+if __name__ == "__main__":
+    main()
