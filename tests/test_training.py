@@ -133,7 +133,9 @@ def test_checkpoint_round_trip_and_rejections(planted, tmp_path: Path) -> None:
         load_checkpoint(tmp_path / "missing.pt")
 
 
-@pytest.mark.parametrize("model", ["class_prior", "scg", "3dssg", "layout_transformer"])
+@pytest.mark.parametrize(
+    "model", ["class_prior", "deltavsg_prior", "scg", "3dssg", "layout_transformer"]
+)
 def test_every_model_trains_and_checkpoints(planted, model: str, tmp_path: Path) -> None:
     res = train(planted, TAX, TrainConfig(model=model, epochs=1, embedding=SMALL))
     ck = load_checkpoint(save_checkpoint(tmp_path / "c.pt", res))

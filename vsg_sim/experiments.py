@@ -27,7 +27,7 @@ row of all four tables) are trained once per seed. The data set is loaded once.
 synthetic data) the Bayes oracle on the test reference -> rescan pairs (first seed).
 
 ``--quick`` (the < 10 minute budget on 2 CPU cores): one seed, :data:`QUICK_EPOCHS` epochs,
-the first :data:`QUICK_TRAIN_PAIRS` training pairs (the first training scenes' pairs), and the
+a seeded random subset of :data:`QUICK_TRAIN_PAIRS` training pairs (``train(max_train_pairs=)``), and the
 models of :data:`QUICK_SKIP` left out (none by default; their rows would say so). Explicit
 flags override each of these. Expected errors print one line and exit 2.
 """
@@ -68,6 +68,7 @@ from vsg_sim.training import GroundTruth, TrainConfig, TrainResult, scene_graphs
 #: The learned and non-learned models of Table I (the oracle row is added on synthetic data).
 TABLE1_MODELS: tuple[str, ...] = (
     "deltavsg",
+    "deltavsg_prior",
     "mlp",
     "layout_transformer",
     "3dssg",
@@ -360,11 +361,15 @@ def table_markdown(table_json: Mapping[str, Any]) -> str:
 
 def _note(plan: Plan, n_seeds: int) -> str:
     budget = (
-        f"--quick: {plan.epochs} epochs (patience {plan.patience}), first "
+        f"--quick: {plan.epochs} epochs (patience {plan.patience}), a seeded subset of "
         f"{plan.max_train_pairs} training pairs"
         if plan.quick
         else f"up to {plan.epochs} epochs (patience {plan.patience})"
-        + (f", first {plan.max_train_pairs} training pairs" if plan.max_train_pairs else "")
+        + (
+            f", a seeded subset of {plan.max_train_pairs} training pairs"
+            if plan.max_train_pairs
+            else ""
+        )
     )
     return (
         f"Mean ± std (ddof=0) over {n_seeds} seed(s); accuracy and F1 at the per-variability "

@@ -783,6 +783,41 @@ def generate(
     )
 
 
+def activity_blind_probabilities(
+    config: SynthConfig | None = None, taxonomy: Taxonomy | None = None
+) -> dict[str, tuple[IntArray, FloatArray]]:
+    """The change probabilities the generator would assign without the per-scene activity.
+
+    The drafts of :func:`generate` are replayed (same seed, same rooms and objects), every
+    scene's activity ``a_s`` is set to its mean 1 in the context factors, and the per-class
+    scales are solved again. The result is what an observer who knows everything about the
+    reference scene EXCEPT the latent ``a_s`` could at best predict (to first order: the
+    object count, which scales with ``a_s ** 0.3``, still hints at it). Comparing its AUROC
+    with the Bayes oracle's separates the gap no scene-graph model can close from the gap a
+    model leaves. Costs the draft stage of generation (seconds).
+
+    Returns:
+        scene id -> (sorted reference instance ids (N,), probabilities (N, 3) in
+        :data:`vsg_sim.variability.VARIABILITIES` order, state 0 for objects without a state),
+        laid out exactly like :class:`PairTruth`.
+    """
+    config = config or SynthConfig()
+    taxonomy = taxonomy or default_taxonomy()
+    drafts = _draft_scenes(config, np.random.default_rng(config.seed), taxonomy)
+    for d in drafts:
+        d.activity = 1.0
+    out: dict[str, tuple[IntArray, FloatArray]] = {}
+    for d, p in zip(
+        drafts, _change_probabilities(drafts, taxonomy, config.state_change_rate), strict=True
+    ):
+        objs = d.builder.objs
+        order = np.argsort([o.iid for o in objs], kind="stable")
+        has_state = np.array([bool(objs[i].states) for i in order], dtype=bool)
+        probs = np.stack([np.where(has_state, p.s[order], 0.0), p.Q[order], p.R[order]], axis=1)
+        out[d.scene_id] = (np.array([objs[i].iid for i in order], dtype=np.int64), probs)
+    return out
+
+
 def _all_labels() -> set[str]:
     from vsg_sim.synth_layout import SIZES
 

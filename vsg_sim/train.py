@@ -28,7 +28,7 @@ from vsg_sim.embedding import EDGE_FRAMES, NODE_ENCODINGS, EmbeddingConfig
 from vsg_sim.fileio import atomic_write_text
 from vsg_sim.models import model_names
 from vsg_sim.taxonomy import GROUP_LEVELS
-from vsg_sim.training import POS_WEIGHTS, SAMPLINGS, TrainConfig
+from vsg_sim.training import CALIBRATIONS, POS_WEIGHTS, SAMPLINGS, TrainConfig
 from vsg_sim.variability import POSITION_RULES, LabelConfig
 
 _T = TrainConfig()
@@ -71,6 +71,12 @@ def add_config_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pos-weight", default=_T.pos_weight, choices=POS_WEIGHTS)
     p.add_argument("--sampling", default=_T.sampling, choices=SAMPLINGS)
     p.add_argument("--patience", type=int, default=_T.patience, help=f"({_T.patience})")
+    p.add_argument(
+        "--calibration",
+        default=_T.calibration,
+        choices=CALIBRATIONS,
+        help=f"post-hoc probability calibration on validation ({_T.calibration})",
+    )
     p.add_argument("--seed", type=int, default=_T.seed, help=f"({_T.seed})")
     p.add_argument("--level", default=_E.level, choices=GROUP_LEVELS, help="class taxonomy level")
     p.add_argument("--encoding", default=_E.encoding, choices=NODE_ENCODINGS)
@@ -116,6 +122,7 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         sampling=args.sampling,
         patience=args.patience,
         seed=args.seed,
+        calibration=args.calibration,
     )
 
 
@@ -131,7 +138,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m vsg_sim.train", description=__doc__.split("\n")[0])
     p.add_argument("--data", type=Path, default=None, help="data set root (default: synthetic)")
     p.add_argument("--out", type=Path, default=None, help="checkpoint path (runs/MODEL-sSEED.pt)")
-    p.add_argument("--max-train-pairs", type=int, default=None, help="cap (smoke tests)")
+    p.add_argument(
+        "--max-train-pairs",
+        type=int,
+        default=None,
+        help="seeded subset of this many training pairs (smoke tests)",
+    )
     p.add_argument("--threads", type=int, default=2, help="torch threads (2)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--quiet", action="store_true", help="no per-epoch lines")

@@ -38,7 +38,9 @@ import torch.nn.functional as F
 from torch import Tensor
 from torch_geometric.data import Data
 
+from vsg_sim.calibration import describe, fit_platt, identity_calibration
 from vsg_sim.embedding import (
+    VARIABILITIES,
     EmbeddingConfig,
     EmbeddingSpec,
     FeatureLayout,
@@ -58,6 +60,8 @@ PosWeight = Literal["inverse", "sqrt", "none"]
 POS_WEIGHTS: tuple[PosWeight, ...] = ("inverse", "sqrt", "none")
 Sampling = Literal["uniform", "positives"]
 SAMPLINGS: tuple[Sampling, ...] = ("uniform", "positives")
+Calibration = Literal["platt", "none"]
+CALIBRATIONS: tuple[Calibration, ...] = ("platt", "none")
 #: Format tag of checkpoints written by :func:`save_checkpoint`.
 CHECKPOINT_FORMAT = "vsg_sim.checkpoint/1"
 #: True change probabilities per (reference id, rescan id): (instance ids (N,), probs (N, 3)).
@@ -94,7 +98,12 @@ class TrainConfig:
         patience: epochs without a better validation mean AUROC before stopping.
         validation_fraction: if the data has no validation scenes, this share of the training
             scenes (seeded, scene level) is held out instead.
-        seed: drives initialisation, dropout, shuffling and the fallback split.
+        seed: drives initialisation, dropout, shuffling, the fallback split and the
+            ``max_train_pairs`` subset.
+        calibration: ``"platt"`` (default): after training, a Platt map per variability is
+            fitted on the validation split (:mod:`vsg_sim.calibration`; rankings unchanged,
+            probabilities calibrated); ``"none"``: raw sigmoid outputs. Non-trainable models
+            (class prior, oracle) are never recalibrated.
     """
 
     model: str = "deltavsg"
@@ -111,6 +120,7 @@ class TrainConfig:
     patience: int = 6
     validation_fraction: float = 0.15
     seed: int = 0
+    calibration: Calibration = "platt"
 
     def __post_init__(self) -> None:
         model_class(self.model)  # raises with suggestions
@@ -128,6 +138,8 @@ class TrainConfig:
             raise TrainingError(suggest(str(self.pos_weight), list(POS_WEIGHTS), "pos_weight"))
         if self.sampling not in SAMPLINGS:
             raise TrainingError(suggest(str(self.sampling), list(SAMPLINGS), "sampling"))
+        if self.calibration not in CALIBRATIONS:
+            raise TrainingError(suggest(str(self.calibration), list(CALIBRATIONS), "calibration"))
         if not 0.0 < self.validation_fraction < 1.0:
             raise TrainingError(
                 f"TrainConfig.validation_fraction must lie in (0, 1), got {self.validation_fraction}"
@@ -463,6 +475,7 @@ def fit_graphs(
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(config.seed)
         model.reset_parameters()
+        model.set_calibration(None)  # raw logits while training; fitted afterwards
         opt = torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
         bar = tqdm(
             range(1, config.epochs + 1),
@@ -528,6 +541,23 @@ def _val_auroc(model: ChangeModel, groups: Sequence[_Group], chunks: Sequence[li
     return v if math.isfinite(v) else 0.0
 
 
+@torch.no_grad()
+def stacked_logits(
+    model: ChangeModel, graphs: Sequence[Data], batch_size: int = 64
+) -> tuple[Tensor, Tensor, Tensor]:
+    """(R, 3) logits, labels and masks of every node of ``graphs`` (eval mode)."""
+    was_training = model.training
+    model.eval()
+    out: list[tuple[Tensor, Tensor, Tensor]] = []
+    try:
+        for start in range(0, len(graphs), batch_size):
+            batch = collate_graphs(list(graphs[start : start + batch_size]))
+            out.append((model(batch), batch.y, batch.mask))
+    finally:
+        model.train(was_training)
+    return tuple(torch.cat([o[k] for o in out]) for k in range(3))  # type: ignore[return-value]
+
+
 def source_groups(keys: Sequence[PairKey]) -> list[int]:
     """One id per pair, equal for pairs with the same source scan."""
     index: dict[tuple[str, str], int] = {}
@@ -550,7 +580,8 @@ def train(
         taxonomy: the taxonomy the data set was read with.
         progress: show a tqdm bar per epoch.
         log: called with one line per epoch and per stage.
-        max_train_pairs: keep only the first pairs of the training split (smoke tests).
+        max_train_pairs: keep a seeded random subset (``config.seed``) of this many training
+            pairs, in their original order (smoke tests, ``experiments --quick``).
     """
     config = config or TrainConfig()
     if dataset.taxonomy_digest and dataset.taxonomy_digest != taxonomy.digest():
@@ -562,8 +593,14 @@ def train(
     splits = make_splits(dataset, config.validation_fraction, config.seed)
     spec = fit_embedding(split_scans(splits.train), taxonomy, config.embedding)
     train_graphs, train_keys = scene_graphs(splits.train, spec, config.labels)
-    if max_train_pairs is not None:
-        train_graphs, train_keys = train_graphs[:max_train_pairs], train_keys[:max_train_pairs]
+    if max_train_pairs is not None and max_train_pairs < len(train_graphs):
+        keep = np.sort(
+            np.random.default_rng(config.seed).choice(
+                len(train_graphs), size=max(max_train_pairs, 1), replace=False
+            )
+        )
+        train_graphs = [train_graphs[i] for i in keep]
+        train_keys = [train_keys[i] for i in keep]
     val_graphs, val_keys = scene_graphs(splits.validation, spec, config.labels)
     say(
         f"{len(splits.train)} train / {len(splits.validation)} validation / {len(splits.test)} "
@@ -585,6 +622,9 @@ def train(
         train_groups=source_groups(train_keys),
         val_groups=source_groups(val_keys),
     )
+    if config.calibration == "platt" and type(model).trainable:
+        model.set_calibration(fit_platt(*stacked_logits(model, val_graphs)))
+        say(f"calibration (Platt, validation): {describe(model.calibration, VARIABILITIES)}")
     val_preds = predict_graphs(model, val_graphs)
     thresholds = choose_thresholds(val_preds)
     return TrainResult(
@@ -713,7 +753,11 @@ def load_checkpoint(
     try:
         with torch.random.fork_rng(devices=[]):
             model = model_class(str(raw["model"]))(**raw["hparams"])
-        model.load_state_dict(raw["state_dict"])
+        state = dict(raw["state_dict"])
+        if "calibration" not in state:  # written before calibration existed: raw outputs
+            state["calibration"] = identity_calibration(int(model.calibration.shape[1]))
+            config = dataclasses.replace(config, calibration="none")
+        model.load_state_dict(state)
     except (ModelError, TypeError, RuntimeError, KeyError) as exc:
         raise CheckpointError(f"{path}: cannot rebuild model {raw.get('model')!r}: {exc}") from exc
     model.eval()

@@ -25,7 +25,7 @@ from vsg_sim.taxonomy import default_taxonomy
 torch.set_num_threads(2)
 TAX = default_taxonomy()
 LEARNED = [n for n, c in MODELS.items() if c.trainable]
-GRAPH_MODELS = ["deltavsg", "3dssg", "scg", "layout_transformer"]
+GRAPH_MODELS = ["deltavsg", "deltavsg_prior", "3dssg", "scg", "layout_transformer"]
 
 
 @pytest.fixture(scope="module")
@@ -223,3 +223,20 @@ def test_mpconv_dense_and_sparse_paths_agree() -> None:
         h = conv.edge_lin2(torch.relu(conv.edge_lin1(q[e]))).view(5, 3)
         expect2[i] = expect2[i] + x[j] @ h
     torch.testing.assert_close(sparse, expect2, atol=1e-5, rtol=1e-5)
+
+
+def test_deltavsg_prior_adds_the_class_prior_logit(graph: Data) -> None:
+    model = make("deltavsg_prior", graph)
+    plain = DeltaVSG(
+        **{k: v for k, v in model.hparams.items() if k not in ("num_classes", "smoothing")}
+    )
+    plain.load_state_dict(
+        {k: v for k, v in model.state_dict().items() if not k.startswith("prior.")}
+    )
+    prior = get_model("class_prior", num_classes=model.hparams["num_classes"])
+    prior.fit_statistics([graph])
+    with torch.no_grad():
+        torch.testing.assert_close(model(graph), prior(graph) + plain.eval()(graph))
+    rates = model.prior.rates.clone()
+    model.reset_parameters()  # re-initialises the layers, keeps the fitted prior
+    assert torch.equal(model.prior.rates, rates) and bool(model.prior.fitted)

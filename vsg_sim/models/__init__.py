@@ -15,7 +15,7 @@ from typing import Any
 from vsg_sim.embedding import FeatureLayout
 from vsg_sim.models.base import ChangeModel, ModelError
 from vsg_sim.models.class_prior import BayesOracle, ClassPrior
-from vsg_sim.models.deltavsg import DeltaVSG, MPConv
+from vsg_sim.models.deltavsg import DeltaVSG, DeltaVSGPrior, MPConv
 from vsg_sim.models.layout_transformer import LayoutTransformer
 from vsg_sim.models.mlp import MLP
 from vsg_sim.models.scg import SCGTransformer
@@ -26,6 +26,7 @@ MODELS: dict[str, type[ChangeModel]] = {
     cls.name: cls
     for cls in (
         DeltaVSG,
+        DeltaVSGPrior,
         MLP,
         LayoutTransformer,
         TripletGNN,

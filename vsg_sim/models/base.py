@@ -8,6 +8,8 @@ import torch
 from torch import Tensor, nn
 from torch_geometric.data import Data
 
+from vsg_sim.calibration import identity_calibration
+
 #: Number of outputs: one logit per variability (state, position, instance).
 NUM_OUTPUTS = 3
 
@@ -30,16 +32,35 @@ class ChangeModel(nn.Module):
           batch, ``batch`` (N,)
         - **output:** (N, 3) logits, columns state, position, instance; probabilities are
           ``sigmoid(logits)`` (:meth:`predict_proba`).
+
+    Calibration: the (2, 3) buffer ``calibration`` holds a Platt map per variability (row 0
+    scales ``a`` > 0, row 1 biases ``b``; :mod:`vsg_sim.calibration`). A forward hook turns
+    every output ``z`` into ``a * z + b``, so each caller of ``model(data)`` gets calibrated
+    logits. It is the identity until :func:`vsg_sim.training.train` fits it on validation,
+    and it is saved in the ``state_dict``.
     """
 
     name: ClassVar[str] = "base"
     trainable: ClassVar[bool] = True
     #: Needs ``Data.p_true`` (only the Bayes oracle).
     needs_truth: ClassVar[bool] = False
+    #: (2, 3) Platt map (buffer): row 0 scales, row 1 biases.
+    calibration: Tensor
 
     def __init__(self) -> None:
         super().__init__()
         self.hparams: dict[str, Any] = {}
+        self.register_buffer("calibration", identity_calibration(NUM_OUTPUTS))
+        self.register_forward_hook(_apply_calibration)
+
+    def set_calibration(self, calibration: Tensor | None) -> None:
+        """Install a (2, 3) Platt map (``None``: the identity)."""
+        c = identity_calibration(NUM_OUTPUTS) if calibration is None else calibration
+        if tuple(c.shape) != (2, NUM_OUTPUTS) or not bool(torch.isfinite(c).all()):
+            raise ModelError(f"calibration must be a finite (2, {NUM_OUTPUTS}) tensor, got {c}")
+        if bool((c[0] <= 0).any()):
+            raise ModelError(f"calibration scales must be > 0 (order preserving), got {c[0]}")
+        self.calibration.copy_(c.to(self.calibration))
 
     def forward(self, data: Data) -> Tensor:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -61,6 +82,13 @@ class ChangeModel(nn.Module):
             fn = getattr(m, "reset_parameters", None)
             if callable(fn):
                 fn()
+
+
+def _apply_calibration(module: nn.Module, _args: Any, output: Tensor) -> Tensor:
+    """Forward hook of :class:`ChangeModel`: (N, 3) logits -> ``a * logits + b``."""
+    c = module.calibration
+    assert isinstance(c, Tensor)
+    return output * c[0] + c[1]
 
 
 def batch_vector(data: Data) -> Tensor:

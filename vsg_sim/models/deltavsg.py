@@ -14,6 +14,7 @@ from vsg_sim.models.base import (
     check_dropout,
     check_positive,
 )
+from vsg_sim.models.class_prior import ClassPrior
 
 #: Neighbourhood aggregations of :class:`MPConv`: the paper's sum, or the mean.
 AGGREGATIONS = ("add", "mean")
@@ -165,6 +166,10 @@ class DeltaVSG(ChangeModel):
         edge_hidden: hidden width of each layer's edge network.
         dropout: dropout probability between the layers (training only).
         aggr: ``"mean"`` (default) or ``"add"`` (the paper's sum over neighbours).
+        encoder_channels: 0 (default, the paper) feeds the node embedding straight into the
+            first layer; ``k > 0`` first maps it through a learned ``Linear(in, k)`` + ReLU
+            (+ dropout), which shrinks the first edge network from ``edge_hidden x in x
+            hidden`` to ``edge_hidden x k x hidden`` weights.
 
     Shapes:
         - **input:** ``Data`` with x (N, in_channels), edge_index (2, E), edge_attr (E, edge_dim)
@@ -181,9 +186,12 @@ class DeltaVSG(ChangeModel):
         edge_hidden: int = 32,
         dropout: float = 0.2,
         aggr: str = "mean",
+        encoder_channels: int = 0,
     ) -> None:
         super().__init__()
         check_dropout(dropout)
+        if isinstance(encoder_channels, bool) or encoder_channels < 0:
+            raise ModelError(f"encoder_channels must be >= 0, got {encoder_channels!r}")
         self.hparams = {
             "in_channels": in_channels,
             "edge_dim": edge_dim,
@@ -191,13 +199,78 @@ class DeltaVSG(ChangeModel):
             "edge_hidden": edge_hidden,
             "dropout": dropout,
             "aggr": aggr,
+            "encoder_channels": encoder_channels,
         }
-        self.conv1 = MPConv(in_channels, hidden_channels, edge_dim, edge_hidden, aggr)
+        self.encoder = nn.Linear(in_channels, encoder_channels) if encoder_channels else None
+        first = encoder_channels or in_channels
+        self.conv1 = MPConv(first, hidden_channels, edge_dim, edge_hidden, aggr)
         self.conv2 = MPConv(hidden_channels, NUM_OUTPUTS, edge_dim, edge_hidden, aggr)
         self.dropout = dropout
 
     def forward(self, data: Data) -> Tensor:
         batch = getattr(data, "batch", None)
-        h = F.relu(self.conv1(data.x, data.edge_index, data.edge_attr, batch))
+        x = data.x
+        if self.encoder is not None:
+            x = F.dropout(F.relu(self.encoder(x)), p=self.dropout, training=self.training)
+        h = F.relu(self.conv1(x, data.edge_index, data.edge_attr, batch))
         h = F.dropout(h, p=self.dropout, training=self.training)
         return self.conv2(h, data.edge_index, data.edge_attr, batch)
+
+
+class DeltaVSGPrior(DeltaVSG):
+    r"""DeltaVSG that predicts a correction to the class prior's log-odds (our variant).
+
+    .. math::
+        \mathbf{z}_i = \mathrm{logit}(\hat{\mathbf{p}}_{c_i}) + \mathrm{DeltaVSG}(G)_i,
+
+    with :math:`\hat{\mathbf{p}}_{c}` the smoothed per-class change rates of the training split
+    (:class:`~vsg_sim.models.class_prior.ClassPrior`, fitted by :meth:`fit_statistics`, not by
+    gradient descent). The class marginals are then known from the start, and the two message
+    passing layers only have to learn how the context (support, neighbours, load, states)
+    shifts an object away from its class rate. On the synthetic set, a plain DeltaVSG spends
+    its early epochs re-learning 247 class rates from one-hot inputs and overfits before the
+    context is learned; the offset removes that stage.
+
+    Args:
+        num_classes: number of class groups (``FeatureLayout.num_groups``).
+        smoothing: pseudo-counts of the class prior.
+        others: as :class:`DeltaVSG`.
+
+    Shapes:
+        - **input:** ``Data`` with x (N, in_channels), edge_index (2, E), edge_attr
+          (E, edge_dim), cls (N,) int64
+        - **output:** (N, 3) logits
+    """
+
+    name = "deltavsg_prior"
+
+    def __init__(
+        self,
+        in_channels: int,
+        edge_dim: int,
+        num_classes: int,
+        hidden_channels: int = 32,
+        edge_hidden: int = 32,
+        dropout: float = 0.2,
+        aggr: str = "mean",
+        encoder_channels: int = 0,
+        smoothing: float = 2.0,
+    ) -> None:
+        super().__init__(
+            in_channels, edge_dim, hidden_channels, edge_hidden, dropout, aggr, encoder_channels
+        )
+        self.hparams.update({"num_classes": num_classes, "smoothing": smoothing})
+        self.prior = ClassPrior(num_classes, smoothing)
+
+    def fit_statistics(self, graphs: list[Data]) -> None:
+        self.prior.fit_statistics(graphs)
+
+    def reset_parameters(self) -> None:
+        # the prior holds fitted statistics, not parameters: keep it
+        if self.encoder is not None:
+            self.encoder.reset_parameters()
+        self.conv1.reset_parameters()
+        self.conv2.reset_parameters()
+
+    def forward(self, data: Data) -> Tensor:
+        return self.prior(data) + super().forward(data)

@@ -1,0 +1,92 @@
+"""Where the gap to the Bayes oracle comes from: knowledge no scene graph holds vs the model.
+
+    python benchmarks/oracle_gap.py [--checkpoint assets/models/deltavsg_default.pt] [--split test]
+
+On the reference -> rescan pairs of the split of the default synthetic set (seed 0), it scores
+AUROC per variability for
+
+* the Bayes oracle: the generator's true probabilities, which include each scene's latent
+  activity ``a_s`` (log-normal, sigma 0.4) that the reference scene graph does not show;
+* the activity-blind oracle (:func:`vsg_sim.synth.activity_blind_probabilities`): the same
+  generator with ``a_s`` replaced by its mean 1, i.e. the best a model can do from the graph
+  (to first order; the object count still hints at ``a_s``);
+* the checkpoint (DeltaVSG by default) and the class prior fitted on the training split.
+
+"irreducible" = oracle - blind oracle; "model gap" = blind oracle - checkpoint.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from vsg_sim.embedding import VARIABILITIES
+from vsg_sim.evaluate import load_truth
+from vsg_sim.evaluation import predict_graphs, report
+from vsg_sim.models import build_model, get_model
+from vsg_sim.predict import DEFAULT_CHECKPOINT
+from vsg_sim.rscan import load_dataset
+from vsg_sim.synth import SynthConfig, activity_blind_probabilities, default_dataset_root
+from vsg_sim.synth import load_ground_truth as load_synth_truth
+from vsg_sim.taxonomy import default_taxonomy
+from vsg_sim.training import load_checkpoint, make_splits, scene_graphs
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT)
+    parser.add_argument("--split", default="test", choices=("validation", "test"))
+    args = parser.parse_args()
+    tax = default_taxonomy()
+    root = default_dataset_root()
+    dataset = load_dataset(root, tax)
+    truth = load_truth(root)
+    assert truth is not None, f"{root}: no ground truth (not a synthetic data set?)"
+    seed = load_synth_truth(root).seed
+    blind = activity_blind_probabilities(SynthConfig(seed=seed), tax)
+    blind_truth = {}
+    for (ref, rescan), (ids, _) in truth.items():
+        b_ids, b_probs = blind[ref]
+        if not np.array_equal(ids, b_ids):
+            print(f"scene {ref}: replayed objects differ from the data set's", file=sys.stderr)
+            return 1
+        blind_truth[(ref, rescan)] = (ids, b_probs)
+    ck = load_checkpoint(args.checkpoint, tax)
+    scenes = dataset.split(args.split)
+    labels = ck.config.labels
+    rows: dict[str, list[float]] = {}
+
+    def score(name: str, model: object, graphs: list) -> None:
+        rep = report(predict_graphs(model, graphs))  # type: ignore[arg-type]
+        rows[name] = [float(rep[v]["auroc"]) for v in VARIABILITIES]
+
+    graphs, _ = scene_graphs(scenes, ck.spec, labels, truth, reference_source_only=True)
+    blind_graphs, _ = scene_graphs(scenes, ck.spec, labels, blind_truth, reference_source_only=True)
+    oracle = get_model("bayes_oracle")
+    score("bayes oracle", oracle, graphs)
+    score("activity-blind oracle", oracle, blind_graphs)
+    score(f"{ck.config.model} ({args.checkpoint.name})", ck.model, graphs)
+    prior = build_model("class_prior", ck.layout)
+    train_graphs, _ = scene_graphs(make_splits(dataset).train, ck.spec, labels)
+    prior.fit_statistics(train_graphs)
+    score("class prior", prior, graphs)
+    print(f"{len(graphs)} reference -> rescan pairs of the {args.split} split; AUROC")
+    print(f"| row | {' | '.join(VARIABILITIES)} |")
+    print("|---|" + "---|" * len(VARIABILITIES))
+    for name, vals in rows.items():
+        print(f"| {name} | {' | '.join(f'{v:.3f}' for v in vals)} |")
+    o, b, m = (rows[k] for k in list(rows)[:3])
+    print(
+        f"| irreducible (oracle - blind) | {' | '.join(f'{x - y:+.3f}' for x, y in zip(o, b, strict=True))} |"
+    )
+    print(
+        f"| model gap (blind - model) | {' | '.join(f'{x - y:+.3f}' for x, y in zip(b, m, strict=True))} |"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
