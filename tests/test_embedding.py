@@ -48,6 +48,32 @@ def test_four_node_graph_shapes_and_edges() -> None:
     assert g.instance_ids.tolist() == [1, 2, 3, 4]
 
 
+def test_edge_relations_both_directions() -> None:
+    scan = four_node_scan()
+    cfg = EmbeddingConfig(encoding="binary", tau_m=1.2, tau_percentile=None, edge_relations="both")
+    spec = fit_embedding([scan], TAX, cfg)
+    r = TAX.num_relationships
+    assert spec.layout.edge_dim == 2 * r + 3 and spec.layout.edge_relations == "both"
+    g = scan_graph(scan, spec)
+    assert g.edge_attr.shape == (6, 2 * r + 3)
+    attr = {tuple(e): a for e, a in zip(g.edge_index.T.tolist(), g.edge_attr, strict=True)}
+    # 1 --supported by--> 4: the edge 4 -> 1 (sender row 3, receiver row 0) now tells object 1
+    # what it is supported by, in the second multi-hot; the first still says 'none'
+    assert attr[(3, 0)][0] == 1 and attr[(3, 0)][r + 1] == 1 and attr[(3, 0)][r] == 0
+    assert attr[(0, 3)][1] == 1 and attr[(0, 3)][r] == 1  # forward bit; no back relation
+    # the first block and the geometry are those of the default layout
+    plain = scan_graph(
+        scan,
+        fit_embedding(
+            [scan], TAX, EmbeddingConfig(encoding="binary", tau_m=1.2, tau_percentile=None)
+        ),
+    )
+    torch.testing.assert_close(g.edge_attr[:, :r], plain.edge_attr[:, :r])
+    torch.testing.assert_close(g.edge_attr[:, -3:], plain.edge_attr[:, -3:])
+    with pytest.raises(EmbeddingError, match="edge relations"):
+        EmbeddingConfig(edge_relations="reverse")  # type: ignore[arg-type]
+
+
 def test_scan_frame_offsets_and_reference_frame() -> None:
     scan = four_node_scan()
     cfg = EmbeddingConfig(encoding="binary", tau_m=0.6, tau_percentile=None, edge_frame="scan")

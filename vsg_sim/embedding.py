@@ -56,6 +56,8 @@ NodeEncoding = Literal["binary", "pca"]
 EdgeFrame = Literal["invariant", "scan", "reference"]
 NODE_ENCODINGS: tuple[NodeEncoding, ...] = ("binary", "pca")
 EDGE_FRAMES: tuple[EdgeFrame, ...] = ("invariant", "scan", "reference")
+EdgeRelations = Literal["sender", "both"]
+EDGE_RELATIONS: tuple[EdgeRelations, ...] = ("sender", "both")
 #: The paper's tau ablation points (percentiles of training pair distances).
 TAU_PERCENTILES: tuple[float, ...] = (0.0, 25.0, 50.0, 75.0, 100.0)
 #: Label columns of ``y`` / ``mask`` / predictions, in order.
@@ -86,6 +88,10 @@ class EmbeddingConfig:
         edge_frame: how the sender's relative position enters the edge vector (module doc).
         use_attributes: append the attribute multi-hot to the class one-hot.
         node_geometry: append ``geom`` (4 layout values) to ``x`` after the projection.
+        edge_relations: ``"sender"`` (the paper): the edge ``j -> i`` carries the predicates of
+            ``j --p--> i`` only; ``"both"`` appends a second multi-hot with the predicates of
+            ``i --p--> j``, so an object also hears what IT is standing on / inside of / attached
+            to (with ``"sender"`` those triples only reach the support).
     """
 
     level: GroupLevel = "full"
@@ -96,6 +102,7 @@ class EmbeddingConfig:
     edge_frame: EdgeFrame = "invariant"
     use_attributes: bool = True
     node_geometry: bool = False
+    edge_relations: EdgeRelations = "sender"
 
     def __post_init__(self) -> None:
         if self.level not in GROUP_LEVELS:
@@ -104,6 +111,10 @@ class EmbeddingConfig:
             raise EmbeddingError(suggest(str(self.encoding), list(NODE_ENCODINGS), "encoding"))
         if self.edge_frame not in EDGE_FRAMES:
             raise EmbeddingError(suggest(str(self.edge_frame), list(EDGE_FRAMES), "edge frame"))
+        if self.edge_relations not in EDGE_RELATIONS:
+            raise EmbeddingError(
+                suggest(str(self.edge_relations), list(EDGE_RELATIONS), "edge relations")
+            )
         if isinstance(self.dim, bool) or not isinstance(self.dim, int) or self.dim < 1:
             raise EmbeddingError(f"dim must be a positive integer, got {self.dim!r}")
         if (self.tau_m is None) == (self.tau_percentile is None):
@@ -131,6 +142,7 @@ class FeatureLayout:
         node_geometry: whether ``x`` ends with the 4 layout values.
         num_relationships: relationship bits of the edge vector; ``edge_dim`` its length.
         edge_frame: the geometry part of the edge vector.
+        edge_relations: ``"sender"`` or ``"both"`` (:class:`EmbeddingConfig`).
     """
 
     level: str
@@ -143,6 +155,7 @@ class FeatureLayout:
     num_relationships: int
     edge_dim: int
     edge_frame: str
+    edge_relations: str = "sender"  # default: layouts saved before the option existed
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -374,8 +387,10 @@ def fit_embedding(
         node_dim=node_dim + (NODE_GEOMETRY_DIM if config.node_geometry else 0),
         node_geometry=config.node_geometry,
         num_relationships=taxonomy.num_relationships,
-        edge_dim=taxonomy.num_relationships + EDGE_GEOMETRY_DIM,
+        edge_dim=taxonomy.num_relationships * (2 if config.edge_relations == "both" else 1)
+        + EDGE_GEOMETRY_DIM,
         edge_frame=config.edge_frame,
+        edge_relations=config.edge_relations,
     )
     return EmbeddingSpec(
         config=config,
@@ -427,14 +442,17 @@ def build_edges(
     num_relationships: int,
     edge_frame: EdgeFrame = "invariant",
     to_reference: np.ndarray | None = None,
+    edge_relations: EdgeRelations = "sender",
 ) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
     """Edges of a scan: pairs within ``tau_m`` metres plus related pairs, both directions.
 
     Returns:
         edge_index: (2, E) int64, row 0 the sender ``j``, row 1 the receiver ``i``, sorted by
             ``(i, j)``; no self loops.
-        edge_attr: (E, num_relationships + 3) float32, relationship multi-hot of
-            ``j --p--> i`` (bit 0 when none) and the geometry of ``c_j - c_i`` (module doc).
+        edge_attr: (E, R + 3) float32 (R = num_relationships), relationship multi-hot of
+            ``j --p--> i`` (bit 0 when none) and the geometry of ``c_j - c_i`` (module doc);
+            with ``edge_relations="both"`` (E, 2 R + 3): the multi-hot of ``i --p--> j``
+            (bit 0 when none) follows the first.
     """
     o = scan.objects
     n = len(o)
@@ -464,6 +482,10 @@ def build_edges(
     ii, jj = np.nonzero(adj.T)  # sorted by receiver i, then sender j
     bits = rel_bits[jj, ii]
     bits[:, 0] = (bits[:, 1:].sum(axis=1) == 0).astype(np.float32)
+    if edge_relations == "both":
+        back = rel_bits[ii, jj]
+        back[:, 0] = (back[:, 1:].sum(axis=1) == 0).astype(np.float32)
+        bits = np.concatenate([bits, back], axis=1)
     off = offset[jj, ii]
     if edge_frame == "invariant":
         geo = np.column_stack([np.linalg.norm(off[:, :2], axis=1), off[:, 2], dist[jj, ii]])
@@ -513,7 +535,12 @@ def scan_graph(
         )
     n = len(scan.objects)
     edge_index, edge_attr = build_edges(
-        scan, spec.tau_m, spec.layout.num_relationships, spec.config.edge_frame, to_reference
+        scan,
+        spec.tau_m,
+        spec.layout.num_relationships,
+        spec.config.edge_frame,
+        to_reference,
+        spec.config.edge_relations,
     )
     return Data(
         x=torch.from_numpy(embed_nodes(scan, spec)),

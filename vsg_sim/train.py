@@ -24,7 +24,7 @@ from typing import Any
 import torch
 
 from vsg_sim.cli import run_command
-from vsg_sim.embedding import EDGE_FRAMES, NODE_ENCODINGS, EmbeddingConfig
+from vsg_sim.embedding import EDGE_FRAMES, EDGE_RELATIONS, NODE_ENCODINGS, EmbeddingConfig
 from vsg_sim.fileio import atomic_write_text
 from vsg_sim.models import model_names
 from vsg_sim.taxonomy import GROUP_LEVELS
@@ -91,6 +91,12 @@ def add_config_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--edge-frame", default=_E.edge_frame, choices=EDGE_FRAMES)
     p.add_argument("--node-geometry", action="store_true", help="append 4 layout values to x")
+    p.add_argument(
+        "--edge-relations",
+        default=_E.edge_relations,
+        choices=EDGE_RELATIONS,
+        help=f"predicates on an edge: the sender's only, or both directions ({_E.edge_relations})",
+    )
     p.add_argument("--epsilon", type=float, default=_L.epsilon, help="position epsilon, metres")
     p.add_argument("--position-rule", default=_L.position_rule, choices=POSITION_RULES)
 
@@ -107,6 +113,7 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         tau_percentile=tau_p,
         edge_frame=args.edge_frame,
         node_geometry=args.node_geometry,
+        edge_relations=args.edge_relations,
     )
     return TrainConfig(
         model=args.model,
