@@ -1,6 +1,7 @@
 """Where the gap to the Bayes oracle comes from: knowledge no scene graph holds vs the model.
 
     python benchmarks/oracle_gap.py [--checkpoint assets/models/deltavsg_default.pt] [--split test]
+        [--factors]
 
 On the reference -> rescan pairs of the split of the default synthetic set (seed 0), it scores
 AUROC per variability for
@@ -10,9 +11,15 @@ AUROC per variability for
 * the activity-blind oracle (:func:`vsg_sim.synth.activity_blind_probabilities`): the same
   generator with ``a_s`` replaced by its mean 1, i.e. the best a model can do from the graph
   (to first order; the object count still hints at ``a_s``);
-* the checkpoint (DeltaVSG by default) and the class prior fitted on the training split.
+* the ideal class prior: every object gets the exact mean of the activity-blind probabilities
+  of its class over all scenes (what a class prior fitted on infinite data would say; no
+  context at all);
+* the checkpoint (DeltaVSG by default) and the class prior fitted on the training split;
+* with ``--factors``: the activity-blind oracle with one more context factor of the generator
+  switched off (:data:`vsg_sim.synth.CONTEXT_FACTORS`), i.e. what that factor is worth.
 
-"irreducible" = oracle - blind oracle; "model gap" = blind oracle - checkpoint.
+"irreducible" = oracle - blind oracle; "model gap" = blind oracle - checkpoint; "context" =
+blind oracle - ideal class prior (all that graph context can add over exact class rates).
 """
 
 from __future__ import annotations
@@ -29,7 +36,13 @@ from vsg_sim.evaluation import predict_graphs, report
 from vsg_sim.models import build_model, get_model
 from vsg_sim.predict import DEFAULT_CHECKPOINT
 from vsg_sim.rscan import load_dataset
-from vsg_sim.synth import SynthConfig, activity_blind_probabilities, default_dataset_root
+from vsg_sim.scene import Dataset
+from vsg_sim.synth import (
+    CONTEXT_FACTORS,
+    SynthConfig,
+    activity_blind_probabilities,
+    default_dataset_root,
+)
 from vsg_sim.synth import load_ground_truth as load_synth_truth
 from vsg_sim.taxonomy import default_taxonomy
 from vsg_sim.training import load_checkpoint, make_splits, scene_graphs
@@ -39,6 +52,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT)
     parser.add_argument("--split", default="test", choices=("validation", "test"))
+    parser.add_argument("--factors", action="store_true", help="also ablate each context factor")
     args = parser.parse_args()
     tax = default_taxonomy()
     root = default_dataset_root()
@@ -73,19 +87,55 @@ def main() -> int:
     train_graphs, _ = scene_graphs(make_splits(dataset).train, ck.spec, labels)
     prior.fit_statistics(train_graphs)
     score("class prior", prior, graphs)
+    ideal = ideal_class_rates(dataset, blind)
+    ideal_truth = {}
+    for (ref, rescan), (ids, _) in truth.items():
+        objects = dataset.scene(ref).reference.objects
+        row_of = objects.index_of()
+        classes = [int(objects.class_ids[row_of[int(i)]]) for i in ids]
+        ideal_truth[(ref, rescan)] = (ids, np.stack([ideal[c] for c in classes]))
+    ideal_graphs, _ = scene_graphs(scenes, ck.spec, labels, ideal_truth, reference_source_only=True)
+    score("ideal class prior (exact class rates)", oracle, ideal_graphs)
+    if args.factors:
+        for factor in CONTEXT_FACTORS:
+            probs = activity_blind_probabilities(SynthConfig(seed=seed), tax, without=[factor])
+            t = {key: (ids, probs[key[0]][1]) for key, (ids, _) in truth.items()}
+            g, _ = scene_graphs(scenes, ck.spec, labels, t, reference_source_only=True)
+            score(f"blind oracle without the {factor} factor", oracle, g)
     print(f"{len(graphs)} reference -> rescan pairs of the {args.split} split; AUROC")
     print(f"| row | {' | '.join(VARIABILITIES)} |")
     print("|---|" + "---|" * len(VARIABILITIES))
     for name, vals in rows.items():
         print(f"| {name} | {' | '.join(f'{v:.3f}' for v in vals)} |")
-    o, b, m = (rows[k] for k in list(rows)[:3])
-    print(
-        f"| irreducible (oracle - blind) | {' | '.join(f'{x - y:+.3f}' for x, y in zip(o, b, strict=True))} |"
-    )
-    print(
-        f"| model gap (blind - model) | {' | '.join(f'{x - y:+.3f}' for x, y in zip(b, m, strict=True))} |"
-    )
+    names = list(rows)
+    o, b, m, i = (rows[k] for k in (names[0], names[1], names[2], names[4]))
+
+    def diff(label: str, x: list[float], y: list[float]) -> None:
+        print(f"| {label} | {' | '.join(f'{p - q:+.3f}' for p, q in zip(x, y, strict=True))} |")
+
+    diff("irreducible (oracle - blind)", o, b)
+    diff("model gap (blind - model)", b, m)
+    diff("context (blind - ideal class prior)", b, i)
     return 0
+
+
+def ideal_class_rates(
+    dataset: Dataset, probs: dict[str, tuple[np.ndarray, np.ndarray]]
+) -> dict[int, np.ndarray]:
+    """Class id -> (3,) mean probabilities over all reference objects, each weighted by its
+    scene's number of rescans (the weighting the generator calibrates with)."""
+    sums: dict[int, np.ndarray] = {}
+    weights: dict[int, float] = {}
+    for scene in dataset.scenes:
+        ids, p = probs[scene.scene_id]
+        objects = scene.reference.objects
+        rows = objects.index_of()
+        w = float(len(scene.rescans))
+        for k, iid in enumerate(ids):
+            c = int(objects.class_ids[rows[int(iid)]])
+            sums[c] = sums.get(c, np.zeros(3)) + w * p[k]
+            weights[c] = weights.get(c, 0.0) + w
+    return {c: sums[c] / max(weights[c], 1e-12) for c in sums}
 
 
 if __name__ == "__main__":

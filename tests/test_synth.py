@@ -16,9 +16,12 @@ from vsg_sim import synth
 from vsg_sim.rscan import load_dataset
 from vsg_sim.scene import Dataset, apply_transform
 from vsg_sim.synth import (
+    CONTEXT_FACTORS,
     GENERATOR_VERSION,
     GroundTruth,
     SynthConfig,
+    SynthError,
+    activity_blind_probabilities,
     calibration_report,
     default_dataset_root,
     generate,
@@ -343,3 +346,33 @@ def test_default_set_matches_real_3rscan() -> None:
     assert abs(rep["objects_per_scan"]["mean"] - 32.3) <= 3.0
     assert rep["objects_per_scan"]["min"] >= 8 and rep["objects_per_scan"]["max"] <= 81
     assert 0.10 <= rep["wall_fraction"] <= 0.16
+
+
+def test_activity_blind_probabilities_replay_the_same_objects(
+    small: tuple[Dataset, GroundTruth],
+) -> None:
+    _, truth = small
+    blind = activity_blind_probabilities(SMALL)
+    per_scene = {p.reference_id: p for p in truth}
+    assert set(blind) == set(per_scene)
+    moved = 0.0
+    for scene_id, (ids, probs) in blind.items():
+        t = per_scene[scene_id]
+        np.testing.assert_array_equal(ids, t.instance_ids)
+        assert probs.shape == t.probabilities.shape
+        assert np.all((probs >= 0) & (probs <= 1))
+        assert np.all(probs[~t.has_state, 0] == 0)
+        moved += float(np.abs(probs - t.probabilities).sum())
+    assert moved > 0.1  # the scene activity really is taken out
+
+
+def test_activity_blind_factor_switches(small: tuple[Dataset, GroundTruth]) -> None:
+    base = activity_blind_probabilities(SMALL)
+    # the revert factor only acts on state changes
+    no_revert = activity_blind_probabilities(SMALL, without=["revert"])
+    assert any(not np.allclose(base[k][1][:, 0], no_revert[k][1][:, 0]) for k in base)
+    for k in base:
+        np.testing.assert_allclose(base[k][1][:, 1:], no_revert[k][1][:, 1:])
+    assert "support" in CONTEXT_FACTORS
+    with pytest.raises(SynthError, match="unknown context factors"):
+        activity_blind_probabilities(SMALL, without=["weather"])

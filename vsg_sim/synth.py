@@ -87,7 +87,7 @@ import os
 import shutil
 import tempfile
 import uuid
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -521,11 +521,20 @@ class _SceneDraft:
     next_id: int = 0
 
 
-def _factors(d: _SceneDraft) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """(N,) move, removal and state context factors of a scene's reference objects."""
+#: Context factors that :func:`activity_blind_probabilities` can switch off (set to 1).
+CONTEXT_FACTORS: tuple[str, ...] = (
+    "room", "support", "seat", "load", "neighbours", "workstation", "revert"
+)  # fmt: skip
+
+
+def _factors(
+    d: _SceneDraft, neutral: frozenset[str] = frozenset()
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(N,) move, removal and state context factors of a scene's reference objects; the
+    factors named in ``neutral`` (:data:`CONTEXT_FACTORS`) are 1."""
     objs = d.builder.objs
     n = len(objs)
-    busy = ROOM_BUSYNESS[d.room_type] * d.activity
+    busy = (1.0 if "room" in neutral else ROOM_BUSYNESS[d.room_type]) * d.activity
     fm = np.full(n, busy)
     fr = np.full(n, busy)
     fs = np.full(n, math.sqrt(busy))
@@ -543,15 +552,23 @@ def _factors(d: _SceneDraft) -> tuple[FloatArray, FloatArray, FloatArray]:
         if o.label in SUPPORT_GROUPS["desk"]
         and {"monitor", "keyboard"} <= {p.label for p in objs if p.support == i}
     }
+    if "load" in neutral:
+        children[:] = 0
+    if "neighbours" in neutral:
+        nb[:] = 0
     for i, o in enumerate(objs):
-        sm, sr = SUPPORT_FACTORS[o.surface]
+        sm, sr = (1.0, 1.0) if "support" in neutral else SUPPORT_FACTORS[o.surface]
         fm[i] *= sm * (1.0 / (1.0 + 0.25 * children[i])) * (1.0 + 0.08 * min(int(nb[i]), 6))
         fr[i] *= sr * (1.0 + 0.08 * min(int(nb[i]), 6))
-        if o.owner >= 0:
+        if o.owner >= 0 and "seat" not in neutral:
             fm[i] *= PULLED_OUT_FACTOR if o.pulled else TUCKED_FACTOR
-        if o.label in WORKSTATION_DEVICES and o.support in desks_for_work:
+        if (
+            o.label in WORKSTATION_DEVICES
+            and o.support in desks_for_work
+            and "workstation" not in neutral
+        ):
             fs[i] *= WORKSTATION_FACTOR
-        if o.states:
+        if o.states and "revert" not in neutral:
             fs[i] *= REVERT_FACTOR[0] if o.states & UNDONE_STATES else REVERT_FACTOR[1]
     return fm, fr, fs
 
@@ -598,14 +615,17 @@ class _Probs:
 
 
 def _change_probabilities(
-    drafts: list[_SceneDraft], taxonomy: Taxonomy, state_rate: float
+    drafts: list[_SceneDraft],
+    taxonomy: Taxonomy,
+    state_rate: float,
+    neutral: frozenset[str] = frozenset(),
 ) -> list[_Probs]:
     """Per scene: own and effective probabilities, normalised per class over all scenes."""
     labels: list[str] = []
     fm_l, fr_l, fs_l, w_l, sup_l, stateful_l, door_l = [], [], [], [], [], [], []
     offsets = [0]
     for d in drafts:
-        fm, fr, fs = _factors(d)
+        fm, fr, fs = _factors(d, neutral)
         fm_l.append(fm)
         fr_l.append(fr)
         fs_l.append(fs)
@@ -784,7 +804,9 @@ def generate(
 
 
 def activity_blind_probabilities(
-    config: SynthConfig | None = None, taxonomy: Taxonomy | None = None
+    config: SynthConfig | None = None,
+    taxonomy: Taxonomy | None = None,
+    without: Iterable[str] = (),
 ) -> dict[str, tuple[IntArray, FloatArray]]:
     """The change probabilities the generator would assign without the per-scene activity.
 
@@ -794,7 +816,9 @@ def activity_blind_probabilities(
     reference scene EXCEPT the latent ``a_s`` could at best predict (to first order: the
     object count, which scales with ``a_s ** 0.3``, still hints at it). Comparing its AUROC
     with the Bayes oracle's separates the gap no scene-graph model can close from the gap a
-    model leaves. Costs the draft stage of generation (seconds).
+    model leaves. ``without`` names further context factors (:data:`CONTEXT_FACTORS`) to set
+    to 1, to measure what each is worth to the oracle. Costs the draft stage of generation
+    (seconds).
 
     Returns:
         scene id -> (sorted reference instance ids (N,), probabilities (N, 3) in
@@ -803,13 +827,16 @@ def activity_blind_probabilities(
     """
     config = config or SynthConfig()
     taxonomy = taxonomy or default_taxonomy()
+    neutral = frozenset(without)
+    unknown = sorted(neutral - set(CONTEXT_FACTORS))
+    if unknown:
+        raise SynthError(f"unknown context factors {unknown}; known: {', '.join(CONTEXT_FACTORS)}")
     drafts = _draft_scenes(config, np.random.default_rng(config.seed), taxonomy)
     for d in drafts:
         d.activity = 1.0
+    scene_probs = _change_probabilities(drafts, taxonomy, config.state_change_rate, neutral)
     out: dict[str, tuple[IntArray, FloatArray]] = {}
-    for d, p in zip(
-        drafts, _change_probabilities(drafts, taxonomy, config.state_change_rate), strict=True
-    ):
+    for d, p in zip(drafts, scene_probs, strict=True):
         objs = d.builder.objs
         order = np.argsort([o.iid for o in objs], kind="stable")
         has_state = np.array([bool(objs[i].states) for i in order], dtype=bool)

@@ -240,3 +240,26 @@ def test_deltavsg_prior_adds_the_class_prior_logit(graph: Data) -> None:
     rates = model.prior.rates.clone()
     model.reset_parameters()  # re-initialises the layers, keeps the fitted prior
     assert torch.equal(model.prior.rates, rates) and bool(model.prior.fitted)
+
+
+def test_related_aggregation_weights_and_messages() -> None:
+    # receiver 0 hears 1 (a predicate 1 --p--> 0), 2 and 3 (proximity); 0 -> 1 is the reverse
+    # of a related pair, so it counts as related too
+    edge_index = torch.tensor([[1, 2, 3, 0], [0, 0, 0, 1]])
+    edge_attr = torch.zeros(4, 5)
+    edge_attr[:, 0] = torch.tensor([0.0, 1.0, 1.0, 1.0])  # bit 0 = 'none'
+    edge_attr[0, 1] = 1.0
+    edge_attr[:, 2:] = torch.rand(4, 3, generator=torch.Generator().manual_seed(0))
+    w = MPConv.related_weights(edge_index, edge_attr, 4)
+    torch.testing.assert_close(w, torch.tensor([1.0, 0.5, 0.5, 1.0]))
+    torch.manual_seed(0)
+    conv = MPConv(3, 2, 5, 4, aggr="related")
+    plain = MPConv(3, 2, 5, 4, aggr="add")
+    plain.load_state_dict(conv.state_dict())
+    x = torch.randn(4, 3)
+    root = conv.root(x)
+    expect = root.clone()
+    for e in range(4):  # each message alone through the sum aggregation, weighted
+        one = plain(x, edge_index[:, e : e + 1], edge_attr[e : e + 1]) - root
+        expect = expect + w[e] * one
+    torch.testing.assert_close(conv(x, edge_index, edge_attr), expect)

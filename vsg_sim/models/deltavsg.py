@@ -17,7 +17,7 @@ from vsg_sim.models.base import (
 from vsg_sim.models.class_prior import ClassPrior
 
 #: Neighbourhood aggregations of :class:`MPConv`: the paper's sum, or the mean.
-AGGREGATIONS = ("add", "mean")
+AGGREGATIONS = ("add", "mean", "related")
 
 
 class MPConv(nn.Module):
@@ -44,7 +44,11 @@ class MPConv(nn.Module):
         out_channels: output size :math:`F_{out}`.
         edge_dim: edge vector size :math:`D`.
         edge_hidden: hidden width :math:`H` of the edge network.
-        aggr: ``"add"`` (the formula above) or ``"mean"`` (the sum divided by the in-degree).
+        aggr: ``"add"`` (the formula above), ``"mean"`` (the sum divided by the in-degree) or
+            ``"related"``: messages over RELATED pairs (a predicate in either direction; bit 0
+            of the edge vector, ``none``, is 0 on the edge or on its reverse) are summed, the
+            other (proximity) messages averaged over their count. Under ``"mean"`` the one
+            support an object stands on weighs 1/25 at the paper's tau; here it weighs 1.
 
     Shapes:
         - **input:** node features (N, F_in), edge_index (2, E) (row 0 sender j, row 1
@@ -102,6 +106,8 @@ class MPConv(nn.Module):
         u = F.relu(self.edge_lin1(edge_attr))  # (E, H)
         u = torch.cat([u.new_ones(u.shape[0], 1), u], dim=1)  # (E, H + 1)
         src, dst = edge_index[0], edge_index[1]
+        if self.aggr == "related":  # messages are linear in u: weigh each edge's row
+            u = u * self.related_weights(edge_index, edge_attr, x.shape[0]).unsqueeze(1)
         if batch is None:
             batch = torch.zeros(x.shape[0], dtype=torch.long, device=x.device)
         counts = torch.bincount(batch)
@@ -115,6 +121,20 @@ class MPConv(nn.Module):
             deg = torch.bincount(dst, minlength=x.shape[0]).clamp_min(1).to(agg.dtype)
             agg = agg / deg.unsqueeze(1)
         return out + agg
+
+    @staticmethod
+    def related_weights(edge_index: Tensor, edge_attr: Tensor, num_nodes: int) -> Tensor:
+        """(E,) edge weights of ``aggr="related"``: 1 for a related pair, 1 / (the receiver's
+        number of unrelated in-edges) otherwise."""
+        src, dst = edge_index[0], edge_index[1]
+        forward = edge_attr[:, 0] < 0.5  # a predicate j --p--> i
+        key = src * num_nodes + dst
+        related_keys = key[forward]
+        related = forward | torch.isin(dst * num_nodes + src, related_keys)
+        prox = (~related).to(edge_attr.dtype)
+        count = torch.zeros(num_nodes, dtype=edge_attr.dtype, device=edge_attr.device)
+        count = count.index_add(0, dst, prox).clamp_min(1.0)
+        return torch.where(related, torch.ones_like(prox), prox / count[dst])
 
     @staticmethod
     def _dense_messages(
@@ -165,7 +185,8 @@ class DeltaVSG(ChangeModel):
         hidden_channels: width of the hidden layer.
         edge_hidden: hidden width of each layer's edge network.
         dropout: dropout probability between the layers (training only).
-        aggr: ``"mean"`` (default) or ``"add"`` (the paper's sum over neighbours).
+        aggr: ``"mean"`` (default), ``"add"`` (the paper's sum over neighbours) or ``"related"``
+            (sum over related pairs, mean over the rest; :class:`MPConv`).
         encoder_channels: 0 (default, the paper) feeds the node embedding straight into the
             first layer; ``k > 0`` first maps it through a learned ``Linear(in, k)`` + ReLU
             (+ dropout), which shrinks the first edge network from ``edge_hidden x in x

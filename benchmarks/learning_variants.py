@@ -1,0 +1,123 @@
+"""Training variants tried against the oracle gap: test AUROC on reference -> rescan pairs.
+
+    python benchmarks/learning_variants.py [--seed 0] [--variants default,geom,...]
+
+Each variant is the library's default :class:`~vsg_sim.training.TrainConfig` with a few fields
+changed, or trained on fewer training pairs / scenes (:data:`VARIANTS`). For each, it trains on the default synthetic set (seed 0) and prints
+the test AUROC per variability on the reference -> rescan pairs beside the Bayes oracle, the
+gap, the AUROC on all ordered test pairs, the ECE on the reference pairs, the best / last
+epoch and the training time. One seed per variant: differences under ~0.005 are within the
+seed-to-seed spread of Table I.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+import torch
+
+from vsg_sim.embedding import VARIABILITIES, EmbeddingConfig
+from vsg_sim.evaluate import load_truth
+from vsg_sim.evaluation import predict_graphs, report
+from vsg_sim.models import get_model
+from vsg_sim.rscan import load_dataset
+from vsg_sim.scene import Dataset
+from vsg_sim.taxonomy import default_taxonomy
+from vsg_sim.train import resolve_data_root
+from vsg_sim.training import TrainConfig, scene_graphs, train
+
+#: name -> TrainConfig fields ("embedding": EmbeddingConfig fields; "max_train_pairs": a seeded
+#: subset of the training pairs; "train_scenes": a seeded share of the training SCENES).
+VARIANTS: dict[str, dict[str, Any]] = {
+    "default": {},
+    "node_geometry": {"embedding": {"node_geometry": True}},
+    "edge_relations_both": {"embedding": {"edge_relations": "both"}},
+    "weight_decay_1e-4": {"weight_decay": 1e-4},
+    "dropout_0.5_wd_1e-4": {"model_kwargs": {"dropout": 0.5}, "weight_decay": 1e-4},
+    "encoder_32": {"model_kwargs": {"encoder_channels": 32}},
+    "bce_unweighted": {"gamma": 0.0, "pos_weight": "none"},
+    "deltavsg_prior": {"model": "deltavsg_prior"},
+    "aggr_related": {"model_kwargs": {"aggr": "related"}},
+    "aggr_related_tau_p100": {
+        "model_kwargs": {"aggr": "related"},
+        "embedding": {"tau_percentile": 100.0},
+    },
+    "tau_p25": {"embedding": {"tau_percentile": 25.0}},
+    "pca48": {"embedding": {"encoding": "pca", "dim": 48}},
+    "train_pairs_800": {"max_train_pairs": 800},
+    "train_pairs_1600": {"max_train_pairs": 1600},
+    "train_scenes_25%": {"train_scenes": 0.25},
+    "train_scenes_50%": {"train_scenes": 0.5},
+}
+
+
+def subsample_train_scenes(dataset: Dataset, share: float, seed: int) -> Dataset:
+    """``dataset`` with a seeded ``share`` of its training scenes (validation and test kept)."""
+    train_ids = [s.scene_id for s in dataset.scenes if s.split == "train"]
+    rng = np.random.default_rng(seed)
+    keep = set(rng.choice(train_ids, size=max(1, round(share * len(train_ids))), replace=False))
+    scenes = tuple(s for s in dataset.scenes if s.split != "train" or s.scene_id in keep)
+    return replace(dataset, scenes=scenes)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--variants", default=",".join(VARIANTS), help="comma-separated names")
+    args = parser.parse_args()
+    names = [v for v in args.variants.split(",") if v]
+    unknown = [v for v in names if v not in VARIANTS]
+    if unknown:
+        print(f"unknown variants {unknown}; known: {', '.join(VARIANTS)}", file=sys.stderr)
+        return 2
+    torch.set_num_threads(2)
+    tax = default_taxonomy()
+    root = resolve_data_root(None)
+    dataset = load_dataset(root, tax)
+    truth = load_truth(root)
+    if truth is None:
+        print(f"{root}: no synthetic ground truth", file=sys.stderr)
+        return 2
+    test = dataset.split("test")
+    print(
+        "| variant | ref AUROC s / p / i | gap to oracle | all-pairs AUROC | ref ECE | epoch best/run | s |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    oracle: list[float] | None = None
+    for name in names:
+        fields = dict(VARIANTS[name])
+        emb = fields.pop("embedding", {})
+        max_pairs = fields.pop("max_train_pairs", None)
+        share = fields.pop("train_scenes", None)
+        data = dataset if share is None else subsample_train_scenes(dataset, share, args.seed)
+        cfg = TrainConfig(seed=args.seed, embedding=EmbeddingConfig(**emb), **fields)
+        res = train(data, tax, cfg, max_train_pairs=max_pairs)
+        ref, _ = scene_graphs(test, res.spec, cfg.labels, truth, reference_source_only=True)
+        rep = report(predict_graphs(res.model, ref), res.thresholds)
+        every, _ = scene_graphs(test, res.spec, cfg.labels)
+        rep_all = report(predict_graphs(res.model, every), res.thresholds)
+        if oracle is None:
+            o = report(predict_graphs(get_model("bayes_oracle"), ref))
+            oracle = [float(o[v]["auroc"]) for v in VARIABILITIES]
+            print(f"| bayes oracle | {' / '.join(f'{x:.3f}' for x in oracle)} | | | | | |")
+        a = [float(rep[v]["auroc"]) for v in VARIABILITIES]
+
+        def fmt(xs: list[float]) -> str:
+            return " / ".join(f"{x:.3f}" for x in xs)
+
+        print(
+            f"| {name} | {fmt(a)} | {fmt([o - x for o, x in zip(oracle, a, strict=True)])} | "
+            f"{fmt([float(rep_all[v]['auroc']) for v in VARIABILITIES])} | "
+            f"{fmt([float(rep[v]['ece']) for v in VARIABILITIES])} | "
+            f"{res.best_epoch}/{len(res.history)} | {res.seconds:.0f} |",
+            flush=True,
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
