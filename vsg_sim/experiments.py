@@ -772,7 +772,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help=f"keep the first N training pairs (all; quick {QUICK_TRAIN_PAIRS})",
     )
-    p.add_argument("--threads", type=int, default=2, help="torch threads (2)")
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch threads (1: bit-identical runs, and as fast here for these small graphs)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--quiet", action="store_true", help="no per-run lines")
     return p

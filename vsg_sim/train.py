@@ -151,7 +151,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="seeded subset of this many training pairs (smoke tests)",
     )
-    p.add_argument("--threads", type=int, default=2, help="torch threads (2)")
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch threads (1: bit-identical runs; with more, float reductions vary run to run)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--quiet", action="store_true", help="no per-epoch lines")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
