@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 import torch
 from numpy.typing import NDArray
+from torch import Tensor
 from torch_geometric.data import Data
 
 from vsg_sim.embedding import VARIABILITIES, collate_graphs
@@ -249,24 +250,39 @@ def report(preds: Predictions, thresholds: Sequence[float] | None = None) -> dic
 
 
 @torch.no_grad()
-def predict_graphs(model: ChangeModel, graphs: Sequence[Data], batch_size: int = 64) -> Predictions:
-    """Run ``model`` in eval mode over ``graphs``; stack probabilities, labels and masks."""
+@torch.no_grad()
+def predict_logits(
+    model: ChangeModel, graphs: Sequence[Data], batch_size: int = 64
+) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    """Run ``model`` in eval mode over ``graphs`` in batches.
+
+    Returns:
+        (M, 3) logits, (M, 3) labels, (M, 3) masks and (M,) graph index of every row, where M
+        is the total number of nodes.
+    """
     if not graphs:
         raise EvaluationError("no graphs to evaluate")
     was_training = model.training
     model.eval()
-    probs, ys, masks, gids = [], [], [], []
+    out: list[tuple[Tensor, Tensor, Tensor, Tensor]] = []
     try:
         for start in range(0, len(graphs), batch_size):
-            batch = collate_graphs(graphs[start : start + batch_size])
-            probs.append(torch.sigmoid(model(batch)).double().numpy())
-            ys.append(batch.y.numpy() > 0.5)
-            masks.append(batch.mask.numpy() > 0.5)
-            gids.append(batch.batch.numpy() + start)
+            batch = collate_graphs(list(graphs[start : start + batch_size]))
+            out.append((model(batch), batch.y, batch.mask, batch.batch + start))
     finally:
         model.train(was_training)
+    logits, y, mask, gid = (torch.cat([o[k] for o in out]) for k in range(4))
+    return logits, y, mask, gid
+
+
+def predict_graphs(model: ChangeModel, graphs: Sequence[Data], batch_size: int = 64) -> Predictions:
+    """Run ``model`` in eval mode over ``graphs``; stack probabilities, labels and masks."""
+    logits, y, mask, gid = predict_logits(model, graphs, batch_size)
     return Predictions(
-        np.concatenate(probs), np.concatenate(ys), np.concatenate(masks), np.concatenate(gids)
+        torch.sigmoid(logits).double().numpy(),
+        y.numpy() > 0.5,
+        mask.numpy() > 0.5,
+        gid.numpy(),
     )
 
 

@@ -49,7 +49,14 @@ from vsg_sim.embedding import (
     scan_graph,
     with_labels,
 )
-from vsg_sim.evaluation import Predictions, choose_thresholds, mean_auroc, predict_graphs, report
+from vsg_sim.evaluation import (
+    Predictions,
+    choose_thresholds,
+    mean_auroc,
+    predict_graphs,
+    predict_logits,
+    report,
+)
 from vsg_sim.fileio import atomic_write_bytes
 from vsg_sim.models import ChangeModel, ModelError, build_model, model_class
 from vsg_sim.scene import Dataset, Scan, Scene
@@ -541,23 +548,6 @@ def _val_auroc(model: ChangeModel, groups: Sequence[_Group], chunks: Sequence[li
     return v if math.isfinite(v) else 0.0
 
 
-@torch.no_grad()
-def stacked_logits(
-    model: ChangeModel, graphs: Sequence[Data], batch_size: int = 64
-) -> tuple[Tensor, Tensor, Tensor]:
-    """(R, 3) logits, labels and masks of every node of ``graphs`` (eval mode)."""
-    was_training = model.training
-    model.eval()
-    out: list[tuple[Tensor, Tensor, Tensor]] = []
-    try:
-        for start in range(0, len(graphs), batch_size):
-            batch = collate_graphs(list(graphs[start : start + batch_size]))
-            out.append((model(batch), batch.y, batch.mask))
-    finally:
-        model.train(was_training)
-    return tuple(torch.cat([o[k] for o in out]) for k in range(3))  # type: ignore[return-value]
-
-
 def source_groups(keys: Sequence[PairKey]) -> list[int]:
     """One id per pair, equal for pairs with the same source scan."""
     index: dict[tuple[str, str], int] = {}
@@ -623,7 +613,8 @@ def train(
         val_groups=source_groups(val_keys),
     )
     if config.calibration == "platt" and type(model).trainable:
-        model.set_calibration(fit_platt(*stacked_logits(model, val_graphs)))
+        logits, y, mask, _ = predict_logits(model, val_graphs)
+        model.set_calibration(fit_platt(logits, y, mask))
         say(f"calibration (Platt, validation): {describe(model.calibration, VARIABILITIES)}")
     val_preds = predict_graphs(model, val_graphs)
     thresholds = choose_thresholds(val_preds)
