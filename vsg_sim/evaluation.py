@@ -277,7 +277,11 @@ def predict_logits(
 
 def predict_graphs(model: ChangeModel, graphs: Sequence[Data], batch_size: int = 64) -> Predictions:
     """Run ``model`` in eval mode over ``graphs``; stack probabilities, labels and masks."""
-    logits, y, mask, gid = predict_logits(model, graphs, batch_size)
+    return predictions_from_logits(*predict_logits(model, graphs, batch_size))
+
+
+def predictions_from_logits(logits: Tensor, y: Tensor, mask: Tensor, gid: Tensor) -> Predictions:
+    """:class:`Predictions` from the output of :func:`predict_logits`."""
     return Predictions(
         torch.sigmoid(logits).double().numpy(),
         y.numpy() > 0.5,

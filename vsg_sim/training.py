@@ -17,7 +17,10 @@ averaged over the defined entries of each variability, then over the three varia
 
 Randomness: one ``seed`` drives a ``torch.Generator`` for shuffling / sampling, and the model
 initialisation and dropout run inside ``torch.random.fork_rng`` seeded with it, so the global
-RNG state of the caller is left untouched and two runs with one seed are identical.
+RNG state of the caller is left untouched and two runs with one seed are identical. Across
+processes they are bit-identical only with ``torch.set_num_threads(1)`` (what the CLIs set by
+default): with more threads, torch's CPU reductions change their summation order between runs
+(differences of ~1e-7 after two epochs, ~0.002 AUROC after a full run).
 """
 
 from __future__ import annotations
@@ -53,8 +56,8 @@ from vsg_sim.evaluation import (
     Predictions,
     choose_thresholds,
     mean_auroc,
-    predict_graphs,
     predict_logits,
+    predictions_from_logits,
     report,
 )
 from vsg_sim.fileio import atomic_write_bytes
@@ -612,11 +615,13 @@ def train(
         train_groups=source_groups(train_keys),
         val_groups=source_groups(val_keys),
     )
+    logits, y, mask, gid = predict_logits(model, val_graphs)
     if config.calibration == "platt" and type(model).trainable:
-        logits, y, mask, _ = predict_logits(model, val_graphs)
-        model.set_calibration(fit_platt(logits, y, mask))
-        say(f"calibration (Platt, validation): {describe(model.calibration, VARIABILITIES)}")
-    val_preds = predict_graphs(model, val_graphs)
+        calibration = fit_platt(logits, y, mask)
+        model.set_calibration(calibration)
+        logits = logits * calibration[0] + calibration[1]  # what the model now outputs
+        say(f"calibration (Platt, validation): {describe(calibration, VARIABILITIES)}")
+    val_preds = predictions_from_logits(logits, y, mask, gid)
     thresholds = choose_thresholds(val_preds)
     return TrainResult(
         model=model,
