@@ -204,3 +204,37 @@ def test_within_graph_auroc() -> None:
     preds = Predictions(prob, y, np.ones_like(y), np.array([0, 0, 1, 1, 2, 2]))
     assert preds.within_graph_auroc(0) == pytest.approx(0.5)
     assert np.isnan(Predictions(prob, y, np.ones_like(y)).within_graph_auroc(0))
+
+
+def test_evaluate_reports_expected_metrics_on_synthetic_data(
+    synthetic_root: Path, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    ck = tmp_path / "m.pt"
+    args = ["--data", str(synthetic_root), "--out", str(ck), "--epochs", "1", "--no-progress"]
+    assert train_cli.main([*args, "--quiet", "--model-arg", "hidden_channels=8"]) == 0
+    capsys.readouterr()
+    flags = ["--draws", "200", "--bootstrap", "40", "--json"]
+    assert evaluate_cli.main(["--checkpoint", str(ck), "--data", str(synthetic_root), *flags]) == 0
+    res = json.loads(capsys.readouterr().out)
+    section = res["reference_pairs"]["expected"]
+    reports = section["reports"]
+    assert set(reports) == {
+        "deltavsg",
+        "class_prior",
+        "ideal_class_prior",
+        "activity_blind_oracle",
+        "bayes_oracle",
+    }
+    for v in ("state", "position", "instance"):
+        # no predictor beats the true probabilities on the expected proper scores
+        for name, rep in reports.items():
+            assert reports["bayes_oracle"][v]["brier"] <= rep[v]["brier"] + 1e-12, name
+            assert reports["bayes_oracle"][v]["log_loss"] <= rep[v]["log_loss"] + 1e-9, name
+        for prior in ("class_prior", "ideal_class_prior"):
+            # None: no class of this tiny test split is likely to show both outcomes
+            assert reports[prior][v]["auroc_within_class"] in (None, 0.5)
+        cell = section["differences"]["deltavsg - class_prior"][v]["expected_auroc"]
+        assert cell["low"] <= cell["high"] and cell["replicates"] > 0
+    assert reports["class_prior"]["position"]["auroc_within_class"] == 0.5
+    # the realised-label metrics stay beside them
+    assert "auroc_within_class" in res["reference_pairs"]["reports"]["deltavsg"]["state"]

@@ -10,7 +10,10 @@ ordered scan pairs of the split. Beside the model it evaluates the class-frequen
 on the same training split (``--no-prior`` skips it). On synthetic data (a ground-truth sidecar
 present) it also evaluates the model, the prior and the Bayes oracle on the split's
 reference -> rescan pairs, the only pairs the generator's true probabilities describe, and
-reports the gap ``oracle - model``.
+reports the gap ``oracle - model``, and there the expected metrics against the true
+probabilities (pooled and within-class AUROC, log-loss, Brier; Monte Carlo with ``--draws``
+seeded draws) of the model, the class prior, the ideal class prior, the activity-blind oracle
+and the oracle, with paired scene-bootstrap intervals of model - class prior.
 """
 
 from __future__ import annotations
@@ -30,7 +33,9 @@ from vsg_sim.learning.evaluation import (
     evaluate_checkpoint,
     format_evaluation,
     load_truth,
+    synthetic_references,
 )
+from vsg_sim.learning.expected import ExpectedConfig
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -42,6 +47,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--split", default="test", choices=("train", "validation", "test"))
     p.add_argument("--no-prior", action="store_true", help="skip the class-prior baseline")
     p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument(
+        "--draws",
+        type=int,
+        default=ExpectedConfig.draws,
+        help=f"outcome draws of the expected metrics on synthetic data ({ExpectedConfig.draws})",
+    )
+    p.add_argument(
+        "--bootstrap",
+        type=int,
+        default=ExpectedConfig.bootstrap,
+        help=f"scene-bootstrap replicates of the differences ({ExpectedConfig.bootstrap})",
+    )
+    p.add_argument("--expected-seed", type=int, default=0, help="seed of draws and bootstrap (0)")
     return p
 
 
@@ -55,7 +73,12 @@ def run(args: argparse.Namespace) -> int:
     ck = load_checkpoint(args.checkpoint, taxonomy=taxonomy)
     root = resolve_data_root(args.data)
     dataset = load_dataset(root, taxonomy)
-    res = evaluate_checkpoint(ck, dataset, args.split, load_truth(root), not args.no_prior)
+    expected = ExpectedConfig(draws=args.draws, bootstrap=args.bootstrap, seed=args.expected_seed)
+    truth = load_truth(root)
+    references = synthetic_references(root, dataset, taxonomy) if truth is not None else None
+    res = evaluate_checkpoint(
+        ck, dataset, args.split, truth, not args.no_prior, references, expected
+    )
     res["checkpoint"] = str(args.checkpoint)
     res["data"] = str(root)
     print(json.dumps(clean_json(res), indent=2) if args.json else format_evaluation(res))

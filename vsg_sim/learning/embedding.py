@@ -25,7 +25,8 @@ A scan's scene graph becomes a :class:`torch_geometric.data.Data` with
 * ``y`` and ``mask`` (N, 3) float32, columns ``state, position, instance``
   (:data:`VARIABILITIES`), from :func:`vsg_sim.data.labels.pair_labels`; zeros for unlabelled graphs.
 * ``cls`` (N,) int64 class group ids at the chosen level (the class prior looks rates up by it),
-  ``instance_ids`` (N,) int64, ``geom`` (N, 4) float32 rotation-invariant layout values
+  ``class_id`` (N,) int64 the full-taxonomy class ids (for within-class metrics; no model
+  input), ``instance_ids`` (N,) int64, ``geom`` (N, 4) float32 rotation-invariant layout values
   (height of the centroid above the lowest object bottom, vertical size, larger and smaller
   horizontal size of the world-axis box, metres), and optionally ``p_true`` (N, 3), the
   generator's true change probabilities on synthetic reference->rescan pairs.
@@ -549,6 +550,7 @@ def scan_graph(
         y=torch.zeros(n, 3),
         mask=torch.zeros(n, 3),
         cls=torch.from_numpy(spec.group_ids[scan.objects.class_ids].copy()),
+        class_id=torch.from_numpy(scan.objects.class_ids.astype(np.int64)),
         instance_ids=torch.from_numpy(scan.objects.instance_ids.copy()),
         geom=torch.from_numpy(node_geometry(scan).astype(np.float32)),
         num_nodes=n,
@@ -587,7 +589,7 @@ def with_labels(
 
 
 #: Node-level tensors concatenated by :func:`collate_graphs` (``p_true`` when every graph has it).
-NODE_KEYS: tuple[str, ...] = ("x", "y", "mask", "cls", "instance_ids", "geom")
+NODE_KEYS: tuple[str, ...] = ("x", "y", "mask", "cls", "class_id", "instance_ids", "geom")
 
 
 def collate_graphs(graphs: Sequence[Data]) -> Data:

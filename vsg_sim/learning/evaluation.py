@@ -5,22 +5,34 @@ validation-chosen thresholds, and the overall micro accuracy / recall, on ALL or
 of the split. Beside the model it evaluates the class-frequency prior fitted on the same
 training split. On synthetic data (a ground-truth sidecar present) it also evaluates the model,
 the prior and the Bayes oracle on the split's reference -> rescan pairs, the only pairs the
-generator's true probabilities describe, and reports the gap ``oracle - model``.
+generator's true probabilities describe, and reports the gap ``oracle - model``; there, beside
+the realised-label metrics, the EXPECTED metrics against the true probabilities
+(:mod:`vsg_sim.learning.expected`) of the model, the fitted class prior and the reference
+predictors of :mod:`vsg_sim.learning.oracles` (ideal class prior, activity-blind oracle, Bayes
+oracle), and paired scene-bootstrap intervals of model - class prior.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 from vsg_sim.data.scene import Dataset, Split
+from vsg_sim.data.taxonomy import Taxonomy
 from vsg_sim.learning.checkpoint import Checkpoint
 from vsg_sim.learning.dataset import GroundTruth, make_splits, scene_graphs
+from vsg_sim.learning.expected import ExpectedConfig, TruthRows, expected_section, format_expected
 from vsg_sim.learning.inference import predict_graphs
 from vsg_sim.learning.metrics import format_report, gap, report
 from vsg_sim.learning.models import get_model
+from vsg_sim.learning.oracles import (
+    ScenePredictions,
+    blind_oracle_scenes,
+    ideal_prior_scenes,
+    scores_on_graphs,
+)
 
 
 def load_truth(root: Path) -> GroundTruth | None:
@@ -31,6 +43,20 @@ def load_truth(root: Path) -> GroundTruth | None:
     if not (Path(root) / GROUND_TRUTH_FILE).is_file():
         return None
     return truth_mapping(load_ground_truth(root))
+
+
+def synthetic_references(
+    root: Path, dataset: Dataset, taxonomy: Taxonomy
+) -> dict[str, ScenePredictions]:
+    """The ideal class prior and the activity-blind oracle of the synthetic set at ``root``
+    (:mod:`vsg_sim.learning.oracles`; replaying the generator takes a few seconds)."""
+    from vsg_sim.synth import load_ground_truth
+
+    truth = load_ground_truth(root)
+    return {
+        "ideal_class_prior": ideal_prior_scenes(dataset, truth),
+        "activity_blind_oracle": blind_oracle_scenes(root, taxonomy),
+    }
 
 
 def truth_mapping(truth: Iterable[Any]) -> GroundTruth:
@@ -47,11 +73,16 @@ def evaluate_checkpoint(
     split: Split = "test",
     truth: GroundTruth | None = None,
     with_prior: bool = True,
+    references: Mapping[str, ScenePredictions] | None = None,
+    expected: ExpectedConfig | None = None,
 ) -> dict[str, Any]:
     """Metrics of ``ck`` (and the class prior, and on synthetic data the oracle) on ``split``.
 
     The splits are re-derived exactly as in training (3RScan ``type``; the seeded hold-out if
     the data has no validation scenes), so the prior is fitted on the same training scenes.
+    With ``truth``, ``expected`` (default :class:`ExpectedConfig`) sets the expected metrics of
+    the reference pairs; ``references`` adds named per-scene predictors to them (e.g.
+    ``ideal_class_prior``, ``activity_blind_oracle`` from :mod:`vsg_sim.learning.oracles`).
     """
     cfg = ck.config
     splits = make_splits(dataset, cfg.validation_fraction, cfg.seed)
@@ -74,20 +105,34 @@ def evaluate_checkpoint(
         prior.fit_statistics(train_graphs)
         out["all_pairs"]["class_prior"] = report(predict_graphs(prior, graphs))
     if truth is not None:
-        ref_graphs, _ = scene_graphs(scenes, ck.spec, cfg.labels, truth, reference_source_only=True)
-        ref_graphs = [g for g in ref_graphs if "p_true" in g]
+        ref_graphs, ref_keys = scene_graphs(
+            scenes, ck.spec, cfg.labels, truth, reference_source_only=True
+        )
+        kept = [k for k, g in enumerate(ref_graphs) if "p_true" in g]
+        ref_graphs = [ref_graphs[k] for k in kept]
+        ref_keys = [ref_keys[k] for k in kept]
         if ref_graphs:
             oracle = get_model("bayes_oracle")
+            model_preds = predict_graphs(ck.model, ref_graphs)
             sub = {
-                ck.model.name: report(predict_graphs(ck.model, ref_graphs), ck.thresholds),
+                ck.model.name: report(model_preds, ck.thresholds),
                 "bayes_oracle": report(predict_graphs(oracle, ref_graphs)),
             }
+            scores = {ck.model.name: model_preds.prob}
             if prior is not None:
-                sub["class_prior"] = report(predict_graphs(prior, ref_graphs))
+                prior_preds = predict_graphs(prior, ref_graphs)
+                sub["class_prior"] = report(prior_preds)
+                scores["class_prior"] = prior_preds.prob
+            rows = TruthRows.from_graphs(ref_graphs, [k.scene_id for k in ref_keys])
+            for name, per_scene in (references or {}).items():
+                scores[name] = scores_on_graphs(ref_graphs, ref_keys, per_scene)
+            scores["bayes_oracle"] = rows.p_true
+            pairs = [(ck.model.name, "class_prior")] if "class_prior" in scores else []
             out["reference_pairs"] = {
                 "pairs": len(ref_graphs),
                 "reports": sub,
                 "gap_to_oracle": gap(sub[ck.model.name], sub["bayes_oracle"]),
+                "expected": expected_section(scores, rows, expected, pairs),
             }
     return out
 
@@ -117,4 +162,6 @@ def format_evaluation(res: dict[str, Any]) -> str:
             "\nAUROC gap to the oracle: "
             + ", ".join(f"{v} {g[v]['auroc']:+.3f}" for v in ("state", "position", "instance"))
         )
+        if "expected" in ref:
+            lines.append("\n" + format_expected(ref["expected"]))
     return "\n".join(lines)

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
+import numpy as np
 import torch
 from torch import Tensor
 from torch_geometric.data import Data
@@ -39,8 +41,13 @@ def predict_logits(
 
 
 def predict_graphs(model: ChangeModel, graphs: Sequence[Data], batch_size: int = 64) -> Predictions:
-    """Run ``model`` in eval mode over ``graphs``; stack probabilities, labels and masks."""
-    return predictions_from_logits(*predict_logits(model, graphs, batch_size))
+    """Run ``model`` in eval mode over ``graphs``; stack probabilities, labels and masks (and
+    the rows' class ids when every graph carries ``class_id``)."""
+    preds = predictions_from_logits(*predict_logits(model, graphs, batch_size))
+    if all("class_id" in g for g in graphs):
+        classes = torch.cat([g.class_id for g in graphs]).numpy().astype(np.int64)
+        preds = dataclasses.replace(preds, classes=classes)
+    return preds
 
 
 def predictions_from_logits(logits: Tensor, y: Tensor, mask: Tensor, gid: Tensor) -> Predictions:

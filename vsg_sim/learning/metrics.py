@@ -7,7 +7,10 @@ position, instance``):
   the validation split (the one maximising validation F1; stored in the checkpoint);
 * ``auroc`` (Mann-Whitney statistic with ties counted half, pooled over all objects of all
   pairs), ``auroc_within`` (the mean over scan pairs of the AUROC within each pair, where the
-  pair has both classes: the ranking a planner uses inside one scene), ``auprc`` (average precision,
+  pair has both classes: the ranking a planner uses inside one scene), ``auroc_within_class``
+  (pairs formed only inside an object class, the class AUROCs averaged weighted by entries
+  over the classes that show both outcomes: what context adds beyond the class rates; needs
+  per-row classes), ``auprc`` (average precision,
   the step-wise area under the precision-recall curve), ``brier`` (mean squared error of the
   probability), ``ece`` (expected calibration error over 10 equal-width probability bins,
   weighted by bin size), ``positives`` and ``count``.
@@ -29,6 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from vsg_sim.learning.concordance import concordance, rank_index, within_class_auroc
 from vsg_sim.learning.embedding import VARIABILITIES
 
 FloatArray = NDArray[np.float64]
@@ -173,22 +177,24 @@ def binary_report(y: np.ndarray, p: np.ndarray, threshold: float | None = None) 
 @dataclass(frozen=True)
 class Predictions:
     """Stacked predictions of many graphs: (M, 3) probabilities, labels and masks, and
-    optionally ``graph`` (M,) the index of the graph (scan pair) each row belongs to."""
+    optionally ``graph`` (M,) the index of the graph (scan pair) each row belongs to and
+    ``classes`` (M,) the object's full-taxonomy class id."""
 
     prob: FloatArray
     y: NDArray[np.bool_]
     mask: NDArray[np.bool_]
     graph: NDArray[np.int64] | None = None
+    classes: NDArray[np.int64] | None = None
 
     def __post_init__(self) -> None:
         if not (self.prob.shape == self.y.shape == self.mask.shape) or self.prob.ndim != 2:
             raise EvaluationError(
                 f"shapes differ: prob {self.prob.shape}, y {self.y.shape}, mask {self.mask.shape}"
             )
-        if self.graph is not None and self.graph.shape != (self.prob.shape[0],):
-            raise EvaluationError(
-                f"graph has shape {self.graph.shape}, expected ({len(self.prob)},)"
-            )
+        for name in ("graph", "classes"):
+            a = getattr(self, name)
+            if a is not None and a.shape != (self.prob.shape[0],):
+                raise EvaluationError(f"{name} has shape {a.shape}, expected ({len(self.prob)},)")
 
     def column(self, k: int) -> tuple[NDArray[np.bool_], FloatArray]:
         m = self.mask[:, k]
@@ -209,6 +215,16 @@ class Predictions:
                 vals.append(auroc(y[sel], p[sel]))
         return float(np.mean(vals)) if vals else float("nan")
 
+    def within_class_auroc(self, k: int) -> float:
+        """AUROC with pairs formed only inside a class, the class AUROCs averaged weighted by
+        their entries over the classes with both outcomes (NaN without ``classes``)."""
+        if self.classes is None:
+            return float("nan")
+        m = self.mask[:, k]
+        y = self.y[m, k].astype(np.float64)[None, :]
+        u, p, q = concordance(rank_index(self.prob[m, k], self.classes[m]), y, 1.0 - y)
+        return float(within_class_auroc(u, p, q)[0])
+
 
 def report(preds: Predictions, thresholds: Sequence[float] | None = None) -> dict[str, Any]:
     """Per-variability metrics plus the overall micro aggregation (module docstring)."""
@@ -220,6 +236,7 @@ def report(preds: Predictions, thresholds: Sequence[float] | None = None) -> dic
         thr = None if thresholds is None else float(thresholds[k])
         out[name] = binary_report(y, p, thr)
         out[name]["auroc_within"] = preds.within_graph_auroc(k)
+        out[name]["auroc_within_class"] = preds.within_class_auroc(k)
         pred = p >= 0.5
         correct += int((pred == y).sum())
         total += len(y)

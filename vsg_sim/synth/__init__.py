@@ -25,6 +25,7 @@ from vsg_sim.synth.config import (
     GROUND_TRUTH_FILE,
     SynthConfig,
     SynthError,
+    read_config,
 )
 from vsg_sim.synth.generator import activity_blind_probabilities, generate, write_synthetic
 from vsg_sim.synth.ground_truth import GroundTruth, PairTruth, load_ground_truth
@@ -46,6 +47,7 @@ __all__ = [
     "default_dataset_root",
     "generate",
     "load_ground_truth",
+    "read_config",
     "resolve_data_root",
     "write_synthetic",
 ]

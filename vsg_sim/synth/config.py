@@ -8,8 +8,10 @@ per-class rates of the 47 validation scenes).
 
 from __future__ import annotations
 
+import json
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
 from typing import Any
 
 GENERATOR_VERSION = 1
@@ -170,6 +172,20 @@ class SynthConfig:
         d["splits"] = list(self.splits) if self.splits is not None else None
         return d
 
+    @staticmethod
+    def from_json(d: dict[str, Any]) -> SynthConfig:
+        """The inverse of :meth:`to_json` (unknown keys raise ``ValueError`` naming them)."""
+        known = {f.name for f in fields(SynthConfig)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ValueError(f"unknown SynthConfig fields {unknown}")
+        kw = dict(d)
+        if "rescan_histogram" in kw:
+            kw["rescan_histogram"] = tuple((int(a), int(b)) for a, b in kw["rescan_histogram"])
+        if kw.get("splits") is not None:
+            kw["splits"] = tuple(int(x) for x in kw["splits"])
+        return SynthConfig(**kw)
+
 
 def _scale_counts(counts: list[int], total: int) -> list[int]:
     """Scale ``counts`` to sum to ``total`` by largest remainders (deterministic)."""
@@ -180,3 +196,28 @@ def _scale_counts(counts: list[int], total: int) -> list[int]:
     for i in order[: total - sum(out)]:
         out[i] += 1
     return out
+
+
+def read_config(root: Path | str) -> SynthConfig:
+    """The :class:`SynthConfig` a synthetic data set was generated with (its
+    ``synthetic_config.json``); raises :class:`SynthError` naming the file if it is missing,
+    malformed or from another generator version."""
+    path = Path(root) / CONFIG_FILE
+    try:
+        with open(path, encoding="utf-8") as f:
+            doc = json.load(f)
+    except FileNotFoundError:
+        raise SynthError(f"{path}: not found; is {root} a synthetic data set?") from None
+    except json.JSONDecodeError as exc:
+        raise SynthError(f"{path}: malformed JSON ({exc.msg} at line {exc.lineno})") from None
+    try:
+        version = int(doc["generator_version"])
+        config = SynthConfig.from_json(doc["config"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise SynthError(f"{path}: malformed generator config ({exc})") from None
+    if version != GENERATOR_VERSION:
+        raise SynthError(
+            f"{path}: written by generator version {version}, this is version "
+            f"{GENERATOR_VERSION}; regenerate the set to replay it"
+        )
+    return config

@@ -38,6 +38,7 @@ JSON_METRICS: tuple[str, ...] = (
     "accuracy",
     "f1",
     "auroc_within",
+    "auroc_within_class",
 )
 #: Node encodings of Table IV: (row label, encoding, PCA dimensions).
 ENCODINGS: tuple[tuple[str, str, int], ...] = (
