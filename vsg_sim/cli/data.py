@@ -2,7 +2,8 @@
 
 Sub-commands::
 
-    generate --out DIR [--scenes N] [--seed S] [--overwrite]   write a synthetic 3RScan folder
+    generate --out DIR [--scenes N] [--seed S] [--context-strength S] [--activity-spread SIGMA]
+             [--overwrite]                                     write a synthetic 3RScan folder
     validate [DIR]                                             read everything, check it
     stats [DIR] [--json] [--epsilon E] [--position-rule R]     counts and change rates
     labels [DIR] --from SCAN --to SCAN [--json]                per-object labels and masks
@@ -24,7 +25,9 @@ from vsg_sim.cli.common import run_command
 from vsg_sim.data.labels import POSITION_RULES, VARIABILITIES, LabelConfig, pair_labels
 from vsg_sim.data.rscan import load_dataset
 from vsg_sim.data.statistics import dataset_statistics, format_statistics
-from vsg_sim.synth import resolve_data_root
+from vsg_sim.synth import SynthConfig, resolve_data_root
+
+_SYNTH = SynthConfig()
 
 
 def _label_config(args: argparse.Namespace) -> LabelConfig:
@@ -32,9 +35,14 @@ def _label_config(args: argparse.Namespace) -> LabelConfig:
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
-    from vsg_sim.synth import SynthConfig, write_synthetic
+    from vsg_sim.synth import write_synthetic
 
-    config = SynthConfig(num_scenes=args.scenes, seed=args.seed)
+    config = SynthConfig(
+        num_scenes=args.scenes,
+        seed=args.seed,
+        context_strength=args.context_strength,
+        activity_sigma=args.activity_spread,
+    )
     out = write_synthetic(args.out, config, overwrite=args.overwrite)
     print(f"wrote {config.num_scenes} scenes to {out}")
     return 0
@@ -103,6 +111,19 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--out", type=Path, required=True, help="output folder (must not exist)")
     g.add_argument("--scenes", type=int, default=478, help="number of reference scenes (478)")
     g.add_argument("--seed", type=int, default=0, help="random seed (0)")
+    g.add_argument(
+        "--context-strength",
+        type=float,
+        default=_SYNTH.context_strength,
+        help="power of every context factor: 0 class rates only, 1 the calibrated default, "
+        f">1 stronger; class marginals stay matched ({_SYNTH.context_strength:g})",
+    )
+    g.add_argument(
+        "--activity-spread",
+        type=float,
+        default=_SYNTH.activity_sigma,
+        help=f"log-normal sigma of the per-scene activity ({_SYNTH.activity_sigma:g})",
+    )
     g.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
     g.set_defaults(func=cmd_generate)
 

@@ -7,8 +7,10 @@ Example (the shipped default model)::
 ``--data`` defaults to the embedded synthetic data set. Every flag's default comes from
 :class:`vsg_sim.learning.training.TrainConfig` / :class:`vsg_sim.learning.embedding.EmbeddingConfig`. Beside the
 checkpoint the command writes ``<out>.splits.txt`` (``scene_id<TAB>split``) and
-``<out>.json`` (configuration, validation metrics, timing). Expected errors print one line and
-exit with status 2 (``VSG_SIM_DEBUG=1`` shows the traceback).
+``<out>.json`` (configuration, validation metrics, timing). ``--futures K`` (synthetic data only)
+trains on K outcomes of every training reference -> rescan pair: the written one and K - 1
+drawn from the generator's change process (:mod:`vsg_sim.learning.futures`). Expected errors
+print one line and exit with status 2 (``VSG_SIM_DEBUG=1`` shows the traceback).
 """
 
 from __future__ import annotations
@@ -29,7 +31,14 @@ from vsg_sim.data.labels import POSITION_RULES, LabelConfig
 from vsg_sim.data.taxonomy import GROUP_LEVELS
 from vsg_sim.learning.embedding import EDGE_FRAMES, EDGE_RELATIONS, NODE_ENCODINGS, EmbeddingConfig
 from vsg_sim.learning.models import model_names
-from vsg_sim.learning.training import CALIBRATIONS, POS_WEIGHTS, SAMPLINGS, TrainConfig
+from vsg_sim.learning.training import (
+    CALIBRATIONS,
+    FUTURE_WEIGHTS,
+    PAIR_SETS,
+    POS_WEIGHTS,
+    SAMPLINGS,
+    TrainConfig,
+)
 
 _T = TrainConfig()
 _E = EmbeddingConfig()
@@ -78,6 +87,25 @@ def add_config_arguments(p: argparse.ArgumentParser) -> None:
         help=f"post-hoc probability calibration on validation ({_T.calibration})",
     )
     p.add_argument("--seed", type=int, default=_T.seed, help=f"({_T.seed})")
+    p.add_argument(
+        "--futures",
+        type=int,
+        default=_T.futures,
+        help="labels per training reference -> rescan pair: the written one plus K - 1 drawn "
+        f"from the synthetic generator's change process ({_T.futures})",
+    )
+    p.add_argument(
+        "--future-weight",
+        default=_T.future_weight,
+        choices=FUTURE_WEIGHTS,
+        help=f"pair: the K futures share a pair's weight; future: each counts ({_T.future_weight})",
+    )
+    p.add_argument(
+        "--pairs",
+        default=_T.pairs,
+        choices=PAIR_SETS,
+        help=f"training pairs: all ordered scan pairs, or reference -> rescan only ({_T.pairs})",
+    )
     p.add_argument("--level", default=_E.level, choices=GROUP_LEVELS, help="class taxonomy level")
     p.add_argument("--encoding", default=_E.encoding, choices=NODE_ENCODINGS)
     p.add_argument("--dim", type=int, default=_E.dim, help=f"PCA dimensions ({_E.dim})")
@@ -130,6 +158,9 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         patience=args.patience,
         seed=args.seed,
         calibration=args.calibration,
+        futures=args.futures,
+        future_weight=args.future_weight,
+        pairs=args.pairs,
     )
 
 
@@ -160,6 +191,7 @@ def run(args: argparse.Namespace) -> int:
     from vsg_sim.data.rscan import load_dataset
     from vsg_sim.data.taxonomy import default_taxonomy
     from vsg_sim.learning.checkpoint import save_checkpoint
+    from vsg_sim.learning.futures import load_futures
     from vsg_sim.learning.training import train
     from vsg_sim.synth import resolve_data_root
 
@@ -176,6 +208,10 @@ def run(args: argparse.Namespace) -> int:
         if not args.quiet and not args.json:
             print(msg, file=sys.stderr, flush=True)
 
+    futures = None
+    if config.futures > 1:
+        ids = [s.scene_id for s in (*dataset.split("train"), *dataset.split("validation"))]
+        futures = load_futures(root, config.futures - 1, config.seed, scenes=ids)
     result = train(
         dataset,
         taxonomy,
@@ -183,6 +219,7 @@ def run(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         log=log,
         max_train_pairs=args.max_train_pairs,
+        futures=futures,
     )
     meta = {"data": str(root), "command": " ".join(["python -m vsg_sim.train", *args.argv])}
     save_checkpoint(out, result, metadata=meta)

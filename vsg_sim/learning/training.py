@@ -57,9 +57,11 @@ from vsg_sim.learning.embedding import (
     collate_graphs,
     fit_embedding,
 )
+from vsg_sim.learning.futures import attach_futures
 from vsg_sim.learning.inference import predict_logits, predictions_from_logits
 from vsg_sim.learning.metrics import Predictions, choose_thresholds, mean_auroc, report
 from vsg_sim.learning.models import ChangeModel, build_model, model_class
+from vsg_sim.synth.futures import Futures
 
 PosWeight = Literal["inverse", "sqrt", "none"]
 POS_WEIGHTS: tuple[PosWeight, ...] = ("inverse", "sqrt", "none")
@@ -67,6 +69,10 @@ Sampling = Literal["uniform", "positives"]
 SAMPLINGS: tuple[Sampling, ...] = ("uniform", "positives")
 Calibration = Literal["platt", "none"]
 CALIBRATIONS: tuple[Calibration, ...] = ("platt", "none")
+FutureWeight = Literal["pair", "future"]
+FUTURE_WEIGHTS: tuple[FutureWeight, ...] = ("pair", "future")
+PairSet = Literal["all", "reference"]
+PAIR_SETS: tuple[PairSet, ...] = ("all", "reference")
 
 
 @dataclass(frozen=True)
@@ -97,6 +103,16 @@ class TrainConfig:
             fitted on the validation split (:mod:`vsg_sim.learning.calibration`; rankings unchanged,
             probabilities calibrated); ``"none"``: raw sigmoid outputs. Non-trainable models
             (class prior, oracle) are never recalibrated.
+        futures: labels per training reference -> rescan pair: 1 is the written rescan only;
+            K > 1 adds K - 1 further outcomes drawn from the synthetic generator's change
+            process (:mod:`vsg_sim.learning.futures`; needs ``train(futures=...)``). Pairs with
+            a rescan as source, validation and test keep their one realised outcome.
+        future_weight: ``"pair"`` (default): the K futures of a pair share its weight (1/K
+            each; the loss sees the pair's average label, batches hold ``batch_size`` pairs);
+            ``"future"``: every future counts as a pair of its own. Validation reference pairs
+            get the same K futures, each counted (early stopping and calibration see them).
+        pairs: ``"all"`` (default) ordered scan pairs of the training scenes, or only the
+            ``"reference"`` -> rescan pairs (the pairs futures exist for).
     """
 
     model: str = "deltavsg"
@@ -114,10 +130,13 @@ class TrainConfig:
     validation_fraction: float = 0.15
     seed: int = 0
     calibration: Calibration = "platt"
+    futures: int = 1
+    future_weight: FutureWeight = "pair"
+    pairs: PairSet = "all"
 
     def __post_init__(self) -> None:
         model_class(self.model)  # raises with suggestions
-        for name in ("epochs", "batch_size", "patience"):
+        for name in ("epochs", "batch_size", "patience", "futures"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise TrainingError(f"TrainConfig.{name} must be a positive integer, got {v!r}")
@@ -131,6 +150,12 @@ class TrainConfig:
             raise TrainingError(suggest(str(self.pos_weight), list(POS_WEIGHTS), "pos_weight"))
         if self.sampling not in SAMPLINGS:
             raise TrainingError(suggest(str(self.sampling), list(SAMPLINGS), "sampling"))
+        if self.future_weight not in FUTURE_WEIGHTS:
+            raise TrainingError(
+                suggest(str(self.future_weight), list(FUTURE_WEIGHTS), "future_weight")
+            )
+        if self.pairs not in PAIR_SETS:
+            raise TrainingError(suggest(str(self.pairs), list(PAIR_SETS), "pairs"))
         if self.calibration not in CALIBRATIONS:
             raise TrainingError(suggest(str(self.calibration), list(CALIBRATIONS), "calibration"))
         if not 0.0 < self.validation_fraction < 1.0:
@@ -243,7 +268,9 @@ class TrainResult:
 class _Group:
     """The pairs that share one source graph: the graph once, their labels stacked.
 
-    ``rows`` (T * N,) maps every stacked label row to its node of ``graph``.
+    ``rows`` (T * N,) maps every stacked label row to its node of ``graph``; ``pairs`` is the
+    number of scan pairs the members stand for (a graph's ``pair_weight``, default 1: the
+    futures of one pair share it).
     """
 
     graph: Data
@@ -252,6 +279,7 @@ class _Group:
     mask: Tensor
     rows: Tensor
     positives: float
+    pairs: float
 
 
 def _group(graphs: Sequence[Data], groups: Sequence[int] | None) -> list[_Group]:
@@ -279,6 +307,7 @@ def _group(graphs: Sequence[Data], groups: Sequence[int] | None) -> list[_Group]
                 mask=mask,
                 rows=torch.arange(n).repeat(len(idx)),
                 positives=float((y * mask).sum()),
+                pairs=float(sum(float(graphs[i].get("pair_weight", 1.0)) for i in idx)),
             )
         )
     return out
@@ -288,13 +317,13 @@ def _batches(groups: Sequence[_Group], order: Sequence[int], batch_size: int) ->
     """Consecutive groups of ``order`` until each batch holds >= ``batch_size`` pairs."""
     out: list[list[int]] = []
     cur: list[int] = []
-    pairs = 0
+    pairs = 0.0
     for g in order:
         cur.append(g)
-        pairs += len(groups[g].members)
-        if pairs >= batch_size:
+        pairs += groups[g].pairs
+        if pairs >= batch_size - 1e-9:  # futures carry fractions of a pair
             out.append(cur)
-            cur, pairs = [], 0
+            cur, pairs = [], 0.0
     if cur:
         out.append(cur)
     return out
@@ -352,7 +381,7 @@ def fit_graphs(
     val_chunks = [list(range(i, min(i + 64, len(val)))) for i in range(0, len(val), 64)]
     history: list[dict[str, float]] = []
     best, best_epoch, best_state, bad = -math.inf, 0, None, 0
-    weights = torch.tensor([len(g.members) + g.positives for g in groups])
+    weights = torch.tensor([g.pairs + g.positives for g in groups])
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(config.seed)
         model.reset_parameters()
@@ -436,6 +465,7 @@ def train(
     progress: bool = False,
     log: Callable[[str], None] | None = None,
     max_train_pairs: int | None = None,
+    futures: Futures | None = None,
 ) -> TrainResult:
     """Train ``config.model`` on ``dataset`` (see the module docstring for the pipeline).
 
@@ -446,6 +476,9 @@ def train(
         log: called with one line per epoch and per stage.
         max_train_pairs: keep a seeded random subset (``config.seed``) of this many training
             pairs, in their original order (smoke tests, ``experiments --quick``).
+        futures: further outcomes of the training reference -> rescan pairs
+            (:func:`vsg_sim.learning.futures.load_futures`); needed when ``config.futures > 1``,
+            of which the first ``config.futures - 1`` are used.
     """
     config = config or TrainConfig()
     if dataset.taxonomy_digest and dataset.taxonomy_digest != taxonomy.digest():
@@ -456,7 +489,9 @@ def train(
     say = log or (lambda _msg: None)
     splits = make_splits(dataset, config.validation_fraction, config.seed)
     spec = fit_embedding(split_scans(splits.train), taxonomy, config.embedding)
-    train_graphs, train_keys = scene_graphs(splits.train, spec, config.labels)
+    train_graphs, train_keys = scene_graphs(
+        splits.train, spec, config.labels, reference_source_only=config.pairs == "reference"
+    )
     if max_train_pairs is not None and max_train_pairs < len(train_graphs):
         keep = np.sort(
             np.random.default_rng(config.seed).choice(
@@ -465,11 +500,30 @@ def train(
         )
         train_graphs = [train_graphs[i] for i in keep]
         train_keys = [train_keys[i] for i in keep]
+    n_pairs = len(train_graphs)
+    if config.futures > 1:
+        if futures is None:
+            raise TrainingError(
+                f"TrainConfig.futures={config.futures} needs the generator's futures: pass "
+                "futures=vsg_sim.learning.futures.load_futures(root, K - 1, seed)"
+            )
+        train_graphs, train_keys = attach_futures(
+            train_graphs, train_keys, futures, config.futures, config.future_weight
+        )
     val_graphs, val_keys = scene_graphs(splits.validation, spec, config.labels)
+    if config.futures > 1 and futures is not None:
+        # every future a pair of its own: early stopping and calibration see K outcomes
+        val_graphs, val_keys = attach_futures(
+            val_graphs, val_keys, futures, config.futures, "future"
+        )
     say(
         f"{len(splits.train)} train / {len(splits.validation)} validation / {len(splits.test)} "
         f"test scenes{' (validation held out of train)' if splits.held_out_from_train else ''}; "
-        f"{len(train_graphs)} train pairs, {len(val_graphs)} validation pairs; "
+        f"{n_pairs} train pairs"
+        + (f" ({len(train_graphs)} labelled futures)" if config.futures > 1 else "")
+        + f", {len(val_graphs)} validation pairs"
+        + (" (with futures)" if config.futures > 1 else "")
+        + "; "
         f"tau {spec.tau_m:.2f} m; node dim {spec.node_dim}, edge dim {spec.edge_dim} "
         f"({time.perf_counter() - t0:.1f} s)"
     )
@@ -506,5 +560,5 @@ def train(
         seconds=time.perf_counter() - t0,
         pos_weight=w,
         splits=splits,
-        num_train_pairs=len(train_graphs),
+        num_train_pairs=n_pairs,
     )

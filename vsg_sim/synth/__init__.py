@@ -11,13 +11,20 @@ Modules by job: :mod:`~vsg_sim.synth.config` (SynthConfig, the real 3RScan figur
 :mod:`~vsg_sim.synth.graph` (attributes, relationships), :mod:`~vsg_sim.synth.drafts` (the
 scenes before any rescan), :mod:`~vsg_sim.synth.change` (the change process, with every
 constant in its docstring), :mod:`~vsg_sim.synth.realise` (drawing and realising rescans),
-:mod:`~vsg_sim.synth.generator` (generate, write), :mod:`~vsg_sim.synth.ground_truth`,
+:mod:`~vsg_sim.synth.generator` (generate, write), :mod:`~vsg_sim.synth.futures` (more
+outcomes of the same rescans), :mod:`~vsg_sim.synth.ground_truth`,
 :mod:`~vsg_sim.synth.cache` and :mod:`~vsg_sim.synth.report` (calibration figures).
 """
 
 from __future__ import annotations
 
-from vsg_sim.synth.cache import CACHE_ENV, cache_root, default_dataset_root, resolve_data_root
+from vsg_sim.synth.cache import (
+    CACHE_ENV,
+    cache_root,
+    cached_dataset_root,
+    default_dataset_root,
+    resolve_data_root,
+)
 from vsg_sim.synth.change import CONTEXT_FACTORS
 from vsg_sim.synth.config import (
     CONFIG_FILE,
@@ -27,6 +34,7 @@ from vsg_sim.synth.config import (
     SynthError,
     read_config,
 )
+from vsg_sim.synth.futures import Futures, PairFutures, sample_futures
 from vsg_sim.synth.generator import activity_blind_probabilities, generate, write_synthetic
 from vsg_sim.synth.ground_truth import GroundTruth, PairTruth, load_ground_truth
 from vsg_sim.synth.report import calibration_report
@@ -37,17 +45,21 @@ __all__ = [
     "CONTEXT_FACTORS",
     "GENERATOR_VERSION",
     "GROUND_TRUTH_FILE",
+    "Futures",
     "GroundTruth",
+    "PairFutures",
     "PairTruth",
     "SynthConfig",
     "SynthError",
     "activity_blind_probabilities",
     "cache_root",
+    "cached_dataset_root",
     "calibration_report",
     "default_dataset_root",
     "generate",
     "load_ground_truth",
     "read_config",
     "resolve_data_root",
+    "sample_futures",
     "write_synthetic",
 ]

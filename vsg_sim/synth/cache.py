@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 import shutil
 import tempfile
@@ -32,8 +34,24 @@ def default_dataset_root(seed: int = 0, cache_dir: Path | str | None = None) -> 
     The folder is keyed by generator version and seed. Two processes racing both generate
     into private temporary folders; the first rename wins, the other is discarded.
     """
-    root = cache_root(cache_dir) / f"synthetic-v{GENERATOR_VERSION}-seed{seed}"
-    config = _default_config(seed)
+    return cached_dataset_root(_default_config(seed), cache_dir, f"seed{seed}")
+
+
+def cached_dataset_root(
+    config: SynthConfig, cache_dir: Path | str | None = None, key: str | None = None
+) -> Path:
+    """The root of the synthetic set of ``config`` in the cache, generated on first use.
+
+    The folder is ``synthetic-v<version>-<key>``; the key defaults to the seed and, for a
+    config other than the default of that seed, a digest of the config (so every distinct
+    config has its own folder, e.g. a ``context_strength`` sweep).
+    """
+    if key is None:
+        key = f"seed{config.seed}"
+        if config != SynthConfig(seed=config.seed):
+            text = json.dumps(config.to_json(), sort_keys=True)
+            key += "-" + hashlib.sha256(text.encode()).hexdigest()[:10]
+    root = cache_root(cache_dir) / f"synthetic-v{GENERATOR_VERSION}-{key}"
     if (root / CONFIG_FILE).is_file() and (root / GROUND_TRUTH_FILE).is_file():
         return root
     root.parent.mkdir(parents=True, exist_ok=True)

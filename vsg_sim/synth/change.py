@@ -36,6 +36,14 @@ real 3RScan ``per_class_rates`` (:data:`REAL_CLASS_RATES`) or a category default
 (:func:`base_rates`). So the class marginals match the real data while, within a class, the
 context decides: a graph model can learn the factors, a class prior cannot.
 
+Context strength ``s`` (:attr:`SynthConfig.context_strength`, default 1): every factor
+product above is raised to the power ``s`` (``F -> F^s``, the scene activity included) and the
+per-class scales are solved again, so the class marginals stay matched at every ``s``; above 1
+every factor is stronger. Below 1 an object also follows its support's removal or move (the
+two rules below) with probability ``s`` only, so that ``s = 0`` leaves nothing but the class
+rates (an object whose support vanished or moved without it stays where it was: the price of
+a context-free null set). ``s = 1`` is the calibrated default, bit for bit.
+
 Consistency rules (exact, reflected in the ground truth):
 
 * removal cascades: an object whose support is removed is removed too,
@@ -218,13 +226,15 @@ def solve_scales(
 
 @dataclass
 class ChangeProbabilities:
-    """Own and effective probabilities of all reference objects (flat over scenes)."""
+    """Own and effective probabilities of all reference objects (flat over scenes), and the
+    probability ``follow`` that an object shares its support's removal or move."""
 
     r: FloatArray
     q: FloatArray
     s: FloatArray
     R: FloatArray
     Q: FloatArray
+    follow: float = 1.0
 
 
 def change_probabilities(
@@ -232,13 +242,23 @@ def change_probabilities(
     taxonomy: Taxonomy,
     state_rate: float,
     neutral: frozenset[str] = frozenset(),
+    strength: float = 1.0,
 ) -> list[ChangeProbabilities]:
-    """Per scene: own and effective probabilities, normalised per class over all scenes."""
+    """Per scene: own and effective probabilities, normalised per class over all scenes.
+
+    ``strength`` is the context strength ``s``: every object's context factors are raised to
+    the power ``s`` before the per-class scales are solved, and below 1 an object follows its
+    support's removal or move with probability ``s`` only (module docstring; 1: unchanged,
+    0: the class rates alone).
+    """
+    follow = min(1.0, strength)
     labels: list[str] = []
     fm_l, fr_l, fs_l, w_l, sup_l, stateful_l, door_l = [], [], [], [], [], [], []
     offsets = [0]
     for d in drafts:
         fm, fr, fs = context_factors(d, neutral)
+        if strength != 1.0:  # the default path stays bit-identical
+            fm, fr, fs = fm**strength, fr**strength, fs**strength
         fm_l.append(fm)
         fr_l.append(fr)
         fs_l.append(fs)
@@ -280,6 +300,10 @@ def change_probabilities(
         has_sup = sup[idx] >= 0
         r_sup = np.where(has_sup, R[np.maximum(sup[idx], 0)], 0.0)
         q_sup = np.where(has_sup, Q[np.maximum(sup[idx], 0)], 0.0)
+        if follow != 1.0:  # the default path stays bit-identical
+            # P(support moved | the object survives), when it follows with probability c
+            q_sup = follow * (1.0 - r_sup) * q_sup / (1.0 - follow * r_sup)
+            r_sup = follow * r_sup
         # remap class ids to a compact range for the solver
         uniq, cc = np.unique(c, return_inverse=True)
 
@@ -299,7 +323,7 @@ def change_probabilities(
     s[door] = q[door]
     out = []
     for a, b in itertools.pairwise(offsets):
-        out.append(ChangeProbabilities(r[a:b], q[a:b], s[a:b], R[a:b], Q[a:b]))
+        out.append(ChangeProbabilities(r[a:b], q[a:b], s[a:b], R[a:b], Q[a:b], follow))
     return out
 
 

@@ -89,6 +89,11 @@ class SynthConfig:
         scan_noise: std of the centroid noise of non-moved objects, metres (clipped at 1.5 cm).
         state_change_rate: target share of state changes among objects carrying a state.
         seed: the one seed of all randomness.
+        context_strength: ``s``, the power every object's context factors are raised to
+            before the per-class scales are solved (:mod:`vsg_sim.synth.change`): 1 is the
+            calibrated default, 0 leaves only the class rates (and what the support cascade
+            implies), above 1 strengthens every factor; the per-class marginals are matched
+            at every ``s``. The scene activity's spread is ``activity_sigma``.
     """
 
     num_scenes: int = 478
@@ -103,6 +108,7 @@ class SynthConfig:
     scan_noise: float = 0.004
     state_change_rate: float = PAPER_STATE_CHANGE_RATE
     seed: int = 0
+    context_strength: float = 1.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.num_scenes, int) or self.num_scenes < 1:
@@ -150,6 +156,14 @@ class SynthConfig:
             raise ValueError(
                 f"SynthConfig.state_change_rate must be in [0, 0.9], got {self.state_change_rate}"
             )
+        if not (
+            isinstance(self.context_strength, int | float)
+            and math.isfinite(self.context_strength)
+            and 0.0 <= self.context_strength <= 4.0
+        ):
+            raise ValueError(
+                f"SynthConfig.context_strength must be in [0, 4], got {self.context_strength!r}"
+            )
         if not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(f"SynthConfig.seed must be a non-negative int, got {self.seed!r}")
 
@@ -170,6 +184,8 @@ class SynthConfig:
         d = asdict(self)
         d["rescan_histogram"] = [list(x) for x in self.rescan_histogram]
         d["splits"] = list(self.splits) if self.splits is not None else None
+        if self.context_strength == 1.0:
+            del d["context_strength"]  # keeps the files of version-1 defaults byte-identical
         return d
 
     @staticmethod

@@ -56,7 +56,9 @@ def generate(
         taxonomy.class_id(lab)  # raises TaxonomyError with suggestions if a label is unknown
     rng = np.random.default_rng(config.seed)
     drafts = draft_scenes(config, rng, taxonomy)
-    probs = change_probabilities(drafts, taxonomy, config.state_change_rate)
+    probs = change_probabilities(
+        drafts, taxonomy, config.state_change_rate, strength=config.context_strength
+    )
     scenes = []
     truths = []
     for d, p in zip(drafts, probs, strict=True):
@@ -99,7 +101,9 @@ def activity_blind_probabilities(
     drafts = draft_scenes(config, np.random.default_rng(config.seed), taxonomy)
     for d in drafts:
         d.activity = 1.0
-    scene_probs = change_probabilities(drafts, taxonomy, config.state_change_rate, neutral)
+    scene_probs = change_probabilities(
+        drafts, taxonomy, config.state_change_rate, neutral, config.context_strength
+    )
     out: dict[str, tuple[IntArray, FloatArray]] = {}
     for d, p in zip(drafts, scene_probs, strict=True):
         objs = d.builder.objs

@@ -72,19 +72,31 @@ def draw_outcome(d: SceneDraft, p: ChangeProbabilities, rng: np.random.Generator
             for o in objs
         ]
     )
+    if p.follow < 1.0:  # context strength < 1: an object follows its support by chance
+        follows = rng.random((n, 2)) < p.follow
+        sup_rem = np.where(follows[:, 0], sup, -1)
+        sup_move = np.where(follows[:, 1], sup, -1)
+    else:  # the default path draws nothing more
+        sup_rem = sup_move = sup
     for i in range(n):
-        if sup[i] >= 0 and removed[sup[i]]:
+        if sup_rem[i] >= 0 and removed[sup_rem[i]]:
             removed[i] = True
     own_moved &= ~removed
     moved = own_moved.copy()
     for i in range(n):
-        if sup[i] >= 0 and moved[sup[i]] and not removed[i]:
+        if sup_move[i] >= 0 and moved[sup_move[i]] and not removed[i]:
             moved[i] = True
     stateful = np.array([bool(o.states) for o in objs])
     changed = stateful & ~removed & (u[:, 2] < p.s)
     door = np.array([o.label == "door" for o in objs])
     changed[door] = own_moved[door]
     return Outcome(removed, moved, own_moved, changed)
+
+
+def alternative_states(o: Obj, taxonomy: Taxonomy) -> list[str]:
+    """The states object ``o`` can change to (none: a drawn state change does not happen)."""
+    states = taxonomy.classes[taxonomy.class_id(o.label)].states
+    return [x for x in states if frozenset({x}) != o.states]
 
 
 def _fits_except(b: RoomBuilder, poly: list[tuple[float, float]], skip: set[int]) -> bool:
@@ -258,8 +270,7 @@ def _realise_rescan(
             o = objs[i]
             if not out.state_changed[i]:
                 continue
-            states = taxonomy.classes[taxonomy.class_id(o.label)].states
-            others = [x for x in states if frozenset({x}) != o.states]
+            others = alternative_states(o, taxonomy)
             if not others:
                 out.state_changed[i] = False
                 continue
