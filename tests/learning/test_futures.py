@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from vsg_sim.cli import train as train_cli
+from vsg_sim.data import load_dataset
 from vsg_sim.data.labels import pair_labels
-from vsg_sim.data.rscan import load_dataset
 from vsg_sim.data.taxonomy import default_taxonomy
 from vsg_sim.learning.dataset import TrainingError, scene_graphs
 from vsg_sim.learning.embedding import EmbeddingConfig, fit_embedding
