@@ -5,9 +5,16 @@ Example::
     python -m vsg_sim.experiments --out runs/experiments            # 3 seeds, full budgets
     python -m vsg_sim.experiments --quick --out runs/experiments-quick
 
-What each table holds and how it is scored: :mod:`vsg_sim.learning.experiments`. ``--quick``
-(the < 10 minute budget on 2 CPU cores) runs one seed, few epochs and a seeded subset of the
-training pairs; explicit flags override each of these. Expected errors print one line and exit 2.
+    python -m vsg_sim.experiments --table expected --out DIR   # expected metrics, intervals
+    python -m vsg_sim.experiments --table futures --out DIR    # learning curve over K futures
+    python -m vsg_sim.experiments --table context --out DIR    # factor worth, dose-response
+
+What each table holds and how it is scored: :mod:`vsg_sim.learning.experiments` (the studies:
+``expected_study``, ``futures_study``, ``context_study``). ``--quick`` (the < 10 minute budget
+on 2 CPU cores) runs one seed, few epochs and (paper tables) a seeded subset of the training
+pairs, (studies) fewer models, K values and strengths; explicit flags override each of these.
+``--journal DIR`` records every study run as it finishes and reuses it on a rerun. Expected
+errors print one line and exit 2.
 """
 
 from __future__ import annotations
@@ -18,11 +25,14 @@ import time
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import torch
 
 from vsg_sim.cli.common import run_command
 from vsg_sim.data.fileio import check_writable_dir
+from vsg_sim.learning.embedding import EDGE_RELATIONS
+from vsg_sim.learning.expected import ExpectedConfig
 from vsg_sim.learning.experiments import (
     ORACLE,
     QUICK_EPOCHS,
@@ -34,8 +44,38 @@ from vsg_sim.learning.experiments import (
     run_experiments,
     seed_everything,
 )
+from vsg_sim.learning.experiments.context_study import (
+    CONTEXT_MODELS,
+    QUICK_STRENGTHS,
+    STRENGTHS,
+    run_context_study,
+)
+from vsg_sim.learning.experiments.expected_study import run_expected_study
+from vsg_sim.learning.experiments.futures_study import (
+    FUTURES_KS,
+    FUTURES_MODELS,
+    QUICK_KS,
+    run_futures_study,
+)
+from vsg_sim.learning.experiments.studies import (
+    BEST_EDGE_RELATIONS,
+    BEST_FUTURES,
+    BEST_PAIRS,
+    StudyPlan,
+    load_study_data,
+)
 from vsg_sim.learning.models import model_class
-from vsg_sim.learning.training import TrainConfig
+from vsg_sim.learning.training import PAIR_SETS, TrainConfig
+
+STUDIES: tuple[str, ...] = ("expected", "futures", "context")
+#: Models of the studies under --quick.
+QUICK_STUDY_MODELS: dict[str, tuple[str, ...]] = {
+    "expected": ("deltavsg", "mlp", "class_prior"),
+    "futures": ("deltavsg", "class_prior"),
+    "context": ("deltavsg", "class_prior"),
+}
+QUICK_DRAWS = 1000
+QUICK_BOOTSTRAP = 200
 
 _DEFAULTS = TrainConfig()
 
@@ -79,6 +119,60 @@ def parse_tables(text: str) -> tuple[str, ...]:
     if not out:
         raise ValueError("--tables needs at least one table")
     return tuple(dict.fromkeys(out))
+
+
+def parse_numbers(text: str, flag: str, kind: type = int) -> tuple[Any, ...]:
+    """``"1,2,4"`` -> ``(1, 2, 4)`` (``kind`` int or float); raises ValueError naming ``flag``."""
+    try:
+        vals = tuple(kind(s) for s in text.split(",") if s.strip())
+    except ValueError:
+        raise ValueError(f"{flag} expects comma-separated numbers, got {text!r}") from None
+    if not vals or len(set(vals)) != len(vals):
+        raise ValueError(f"{flag} needs distinct values, got {text!r}")
+    return vals
+
+
+def study_plan_from_args(args: argparse.Namespace) -> StudyPlan:
+    """The :class:`StudyPlan` of ``--table`` (``--quick`` defaults, explicit flags win)."""
+    quick = bool(args.quick)
+    seeds = parse_seeds(args.seeds) if args.seeds is not None else ((0,) if quick else (0, 1, 2))
+    epochs = (
+        args.epochs if args.epochs is not None else (QUICK_EPOCHS if quick else _DEFAULTS.epochs)
+    )
+    patience = (
+        args.patience
+        if args.patience is not None
+        else (QUICK_PATIENCE if quick else _DEFAULTS.patience)
+    )
+    expected = ExpectedConfig(
+        draws=args.draws
+        if args.draws is not None
+        else (QUICK_DRAWS if quick else ExpectedConfig.draws),
+        bootstrap=args.bootstrap
+        if args.bootstrap is not None
+        else (QUICK_BOOTSTRAP if quick else ExpectedConfig.bootstrap),
+    )
+    return StudyPlan(
+        seeds=seeds,
+        epochs=epochs,
+        patience=patience,
+        futures=args.futures,
+        pairs=args.pairs,
+        edge_relations=args.edge_relations,
+        expected=expected,
+        quick=quick,
+        journal=Path(args.journal) if args.journal is not None else None,
+    )
+
+
+def study_models(args: argparse.Namespace) -> tuple[str, ...]:
+    if args.models is not None:
+        return parse_models(args.models)
+    if args.quick:
+        return QUICK_STUDY_MODELS[args.table]
+    return {"expected": TABLE1_MODELS, "futures": FUTURES_MODELS, "context": CONTEXT_MODELS}[
+        args.table
+    ]
 
 
 def plan_from_args(args: argparse.Namespace) -> Plan:
@@ -134,7 +228,54 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help=f"Table I models, comma-separated ({','.join(TABLE1_MODELS)})",
     )
-    p.add_argument("--tables", default="1,2,3,4", help="which tables (1,2,3,4)")
+    p.add_argument("--tables", default="1,2,3,4", help="which paper tables (1,2,3,4)")
+    p.add_argument(
+        "--table",
+        default=None,
+        choices=STUDIES,
+        help="a study instead of the paper tables: expected metrics with intervals, the "
+        "learning curve over futures, or context factors and strength",
+    )
+    p.add_argument(
+        "--futures",
+        type=int,
+        default=BEST_FUTURES,
+        help=f"studies: futures K per training reference pair ({BEST_FUTURES})",
+    )
+    p.add_argument(
+        "--futures-list",
+        default=None,
+        help=f"futures study: the K values ({','.join(map(str, FUTURES_KS))}; quick "
+        f"{','.join(map(str, QUICK_KS))})",
+    )
+    p.add_argument(
+        "--strengths",
+        default=None,
+        help=f"context study: context strengths ({','.join(f'{s:g}' for s in STRENGTHS)}; quick "
+        f"{','.join(f'{s:g}' for s in QUICK_STRENGTHS)})",
+    )
+    p.add_argument("--pairs", default=BEST_PAIRS, choices=PAIR_SETS, help=f"studies ({BEST_PAIRS})")
+    p.add_argument(
+        "--edge-relations",
+        default=BEST_EDGE_RELATIONS,
+        choices=EDGE_RELATIONS,
+        help=f"studies ({BEST_EDGE_RELATIONS})",
+    )
+    p.add_argument(
+        "--draws",
+        type=int,
+        default=None,
+        help=f"studies: outcome draws of the expected metrics ({ExpectedConfig.draws}; quick "
+        f"{QUICK_DRAWS})",
+    )
+    p.add_argument(
+        "--bootstrap",
+        type=int,
+        default=None,
+        help=f"studies: scene-bootstrap replicates ({ExpectedConfig.bootstrap}; quick "
+        f"{QUICK_BOOTSTRAP})",
+    )
+    p.add_argument("--journal", type=Path, default=None, help="studies: journal folder (resume)")
     p.add_argument(
         "--epochs",
         type=int,
@@ -161,7 +302,54 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def run_study(args: argparse.Namespace) -> int:
+    from vsg_sim.data import load_dataset
+    from vsg_sim.data.taxonomy import default_taxonomy
+    from vsg_sim.synth import resolve_data_root
+
+    plan = study_plan_from_args(args)
+    models = study_models(args)
+    ks = (
+        parse_numbers(args.futures_list, "--futures-list")
+        if args.futures_list is not None
+        else (QUICK_KS if args.quick else FUTURES_KS)
+    )
+    if any(k < 1 for k in ks):
+        raise ValueError(f"--futures-list values must be >= 1, got {ks}")
+    strengths = (
+        parse_numbers(args.strengths, "--strengths", float)
+        if args.strengths is not None
+        else (QUICK_STRENGTHS if args.quick else STRENGTHS)
+    )
+    out = check_writable_dir(args.out)
+    torch.set_num_threads(args.threads)
+    t0 = time.perf_counter()
+    taxonomy = default_taxonomy()
+    root = resolve_data_root(args.data)
+    command = " ".join(["python -m vsg_sim.experiments", *args.argv])
+    plan = replace(plan, extra={"data": str(root), "command": command})
+
+    def log(msg: str) -> None:
+        if not args.quiet:
+            print(msg, file=sys.stderr, flush=True)
+
+    data = load_study_data(root, load_dataset(root, taxonomy), taxonomy)
+    log(f"data {root}: {len(data.dataset)} scenes, {len(data.keys)} test reference pairs")
+    progress = not args.no_progress
+    if args.table == "expected":
+        res = run_expected_study(data, plan, out, models, progress, log)
+    elif args.table == "futures":
+        res = run_futures_study(data, plan, out, ks, models, progress, log)
+    else:
+        res = run_context_study(data, plan, out, strengths, models, progress, log)
+    print(res["markdown"])
+    print(f"wrote {out} in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.table is not None:
+        return run_study(args)
     from vsg_sim.data.reader import load_dataset
     from vsg_sim.data.taxonomy import default_taxonomy
     from vsg_sim.learning.evaluation import load_truth

@@ -1,0 +1,143 @@
+"""``experiments --table futures``: the learning curve over the number of futures K.
+
+DeltaVSG, the MLP and the class prior are trained with K = 1, 2, 4, 8, 16, ... labels per
+training reference -> rescan pair (the written one and K - 1 futures of the change process,
+:mod:`vsg_sim.learning.futures`), everything else at the study's setting, for every seed, and
+scored with the expected metrics on the test reference -> rescan pairs; beside them the
+training time (wall, including building the graphs and calibration) and the peak RSS of the
+run (module :mod:`vsg_sim.learning.experiments.studies`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vsg_sim.data.fileio import atomic_write_bytes, atomic_write_json, atomic_write_text
+from vsg_sim.learning.embedding import VARIABILITIES
+from vsg_sim.learning.expected import expected_report
+from vsg_sim.learning.experiments.studies import BLIND_ORACLE, StudyData, StudyPlan, run_all
+from vsg_sim.learning.experiments.study_report import (
+    aggregate,
+    figure,
+    mean_std,
+    metric_table,
+)
+from vsg_sim.learning.experiments.tables import strict_json, summarize
+
+FUTURES_MODELS: tuple[str, ...] = ("deltavsg", "mlp", "class_prior")
+FUTURES_KS: tuple[int, ...] = (1, 2, 4, 8, 16, 64)
+QUICK_KS: tuple[int, ...] = (1, 8)
+
+
+def run_futures_study(
+    data: StudyData,
+    plan: StudyPlan,
+    out: Path,
+    ks: Sequence[int] = FUTURES_KS,
+    models: Sequence[str] = FUTURES_MODELS,
+    progress: bool = True,
+    log: Callable[[str], None] = lambda _m: None,
+) -> dict[str, Any]:
+    """Train, score and write ``futures.md``, ``futures.json`` and ``futures.png``."""
+    configs = [plan.config(m, s, futures=k) for m in models for k in ks for s in plan.seeds]
+    runs = run_all(data, configs, plan, progress, log, "futures")
+    groups: dict[tuple[str, int], list[Any]] = {}
+    for cfg, r in zip(configs, runs, strict=True):
+        groups.setdefault((cfg.model, cfg.futures), []).append(
+            (expected_report(r.scores, data.rows, plan.expected), r)
+        )
+    rows = []
+    for (model, k), items in groups.items():
+        agg = aggregate([rep for rep, _ in items])
+        agg["model"], agg["futures"] = model, k
+        agg["seconds"] = summarize([r.seconds for _, r in items])
+        agg["peak_rss_mb"] = summarize([r.peak_rss_mb for _, r in items])
+        agg["peak_rss_scope"] = items[0][1].peak_rss_scope
+        agg["epochs_run"] = [r.epochs_run for _, r in items]
+        agg["journalled"] = [r.journalled for _, r in items]
+        rows.append(agg)
+    blind = aggregate([expected_report(data.references[BLIND_ORACLE], data.rows, plan.expected)])
+    result = {
+        "table": "futures",
+        "data": plan.extra.get("data"),
+        "command": plan.extra.get("command"),
+        "setting": plan.setting().replace(f"K = {plan.futures}", "K as in the rows"),
+        "seeds": list(plan.seeds),
+        "quick": plan.quick,
+        "futures": list(ks),
+        "rows": rows,
+        "activity_blind_oracle": blind,
+    }
+    markdown = futures_markdown(result)
+    result["markdown"] = markdown
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(out / "futures.json", strict_json(result))
+    atomic_write_text(out / "futures.md", markdown)
+    atomic_write_bytes(out / "futures.png", futures_figure(result))
+    return result
+
+
+def _time(agg: dict[str, Any]) -> list[str]:
+    s, m = agg["seconds"], agg["peak_rss_mb"]
+    return [
+        f"{s['mean']:.0f} ± {s['std']:.0f}" if s["n"] > 1 else f"{s['mean']:.0f}",
+        f"{m['mean']:.0f}" + (" (process)" if agg["peak_rss_scope"] != "run" else ""),
+    ]
+
+
+def futures_markdown(result: dict[str, Any]) -> str:
+    rows = [(f"{r['model']} K={r['futures']}", r | {"_extra": _time(r)}) for r in result["rows"]]
+    rows.append(("activity-blind oracle", result["activity_blind_oracle"] | {"_extra": ["", ""]}))
+    return (
+        "\n".join(
+            [
+                "### Learning curve over the number of futures K",
+                "",
+                f"Setting: {result['setting']}. Expected metrics on the test reference -> "
+                "rescan pairs, mean ± std over the seeds; train s = wall seconds of training "
+                "(graphs, epochs, calibration) on the shared 2-core machine; peak RSS (MB) of "
+                f"the run, data set included. Command: `{result['command']}`",
+                "",
+                metric_table(
+                    rows,
+                    ("auroc", "auroc_within_class"),
+                    extra=("train s", "peak RSS MB"),
+                ),
+            ]
+        )
+        + "\n"
+    )
+
+
+def futures_figure(result: dict[str, Any]) -> bytes:
+    models = list(dict.fromkeys(r["model"] for r in result["rows"]))
+
+    ks_all = sorted({r["futures"] for r in result["rows"]})
+
+    def panel(v: str, key: str) -> Callable[[Any], None]:
+        def draw(ax: Any) -> None:
+            for m in models:
+                rs = sorted(
+                    (r for r in result["rows"] if r["model"] == m), key=lambda r: r["futures"]
+                )
+                x = np.log2([r["futures"] for r in rs])  # log2 K on a linear axis: NaN-safe
+                ms = np.array([mean_std(r[v][key]) for r in rs])
+                ax.errorbar(x, ms[:, 0], yerr=ms[:, 1], marker="o", capsize=3, label=m)
+            b = mean_std(result["activity_blind_oracle"][v][key])[0]
+            if b == b:
+                ax.axhline(b, color="grey", linestyle="--", label="activity-blind oracle")
+            ax.set_xticks(np.log2(ks_all), [str(k) for k in ks_all])
+            ax.set_xlabel("futures K per training reference pair")
+
+        return draw
+
+    panels = [
+        (f"{v}: {'E[AUROC]' if k == 'auroc' else 'E[within-class AUROC]'}", panel(v, k))
+        for k in ("auroc", "auroc_within_class")
+        for v in VARIABILITIES
+    ]
+    return figure(panels, "Training on K futures (test reference -> rescan pairs)")

@@ -1,0 +1,124 @@
+"""Aggregation, Markdown and figures of the studies (tables expected, futures, context)."""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from vsg_sim.learning.embedding import VARIABILITIES
+from vsg_sim.learning.expected import BOOTSTRAP_METRICS, difference_interval, headline
+from vsg_sim.learning.experiments.tables import fmt, summarize
+
+#: Metrics of an expected report aggregated over seeds.
+EXPECTED_KEYS: tuple[str, ...] = (
+    "auroc",
+    "auroc_within_class",
+    "log_loss",
+    "brier",
+    "realised_auroc",
+    "realised_auroc_within_class",
+)
+SHORT = {
+    "auroc": "E[AUROC]",
+    "auroc_within_class": "E[within]",
+    "log_loss": "E[log-loss]",
+    "brier": "E[Brier]",
+    "realised_auroc": "AUROC",
+    "realised_auroc_within_class": "within",
+}
+
+
+def aggregate(reports: Sequence[Mapping[str, Mapping[str, float]]]) -> dict[str, Any]:
+    """Per variability and :data:`EXPECTED_KEYS`: mean / std over the seeds' reports."""
+    return {
+        v: {k: summarize([r[v][k] for r in reports]) for k in EXPECTED_KEYS}
+        | {
+            "classes_within": int(reports[0][v]["classes_within"]),
+            "count": int(reports[0][v]["count"]),
+        }
+        for v in VARIABILITIES
+    }
+
+
+def seed_differences(
+    reports_a: Sequence[Mapping[str, Any]],
+    reports_b: Sequence[Mapping[str, Any]],
+    reps_a: Sequence[Mapping[str, Any]],
+    reps_b: Sequence[Mapping[str, Any]],
+) -> dict[str, dict[str, dict[str, float]]]:
+    """a - b per variability and :data:`BOOTSTRAP_METRICS`: the seed-mean difference of the
+    full-test-set values with the 95% interval of the seed-mean replicate difference. ``b``
+    may have one seed (a reference predictor): it is used for every seed of ``a``."""
+    out: dict[str, dict[str, dict[str, float]]] = {}
+    for v in VARIABILITIES:
+        out[v] = {}
+        for m in BOOTSTRAP_METRICS:
+            pa = np.mean([headline(r, v, m) for r in reports_a])
+            pb = np.mean([headline(r, v, m) for r in reports_b])
+            out[v][m] = difference_interval(
+                [r[v][m] for r in reps_a], [r[v][m] for r in reps_b], float(pa - pb)
+            )
+    return out
+
+
+def cell_diff(c: Mapping[str, float] | None) -> str:
+    """``+0.012 [+0.004, +0.020]`` (``-`` when undefined)."""
+    if c is None or c.get("low") is None or not np.isfinite(c["low"]):
+        return "-"
+    star = " *" if c["low"] > 0 or c["high"] < 0 else ""
+    return f"{c['diff']:+.3f} [{c['low']:+.3f}, {c['high']:+.3f}]{star}"
+
+
+def md_table(head: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def metric_table(
+    rows: Sequence[tuple[str, Mapping[str, Any]]], keys: Sequence[str], extra: Sequence[str] = ()
+) -> str:
+    """Rows of aggregated reports, columns ``variability metric`` for ``keys`` (+ extra
+    columns given per row as the mapping's ``_extra`` list)."""
+    head = ["row"] + [f"{v} {SHORT[k]}" for v in VARIABILITIES for k in keys] + list(extra)
+    body = []
+    for label, agg in rows:
+        cells = [fmt(agg[v][k]) for v in VARIABILITIES for k in keys]
+        body.append([label, *cells, *agg.get("_extra", [])])
+    return md_table(head, body)
+
+
+def figure(
+    panels: Sequence[tuple[str, Callable[[Any], None]]],
+    title: str,
+    ncols: int = 3,
+) -> bytes:
+    """PNG bytes of panels ``(title, draw(ax))``, ``ncols`` per row."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    nrows = (len(panels) + ncols - 1) // ncols
+    fig, axes = plt.subplots(nrows, ncols, figsize=(5 * ncols, 4.2 * nrows), squeeze=False)
+    for ax, (name, draw) in zip(axes.flat, panels, strict=False):
+        draw(ax)
+        ax.set_title(name)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    for ax in list(axes.flat)[len(panels) :]:
+        ax.axis("off")
+    fig.suptitle(title)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def mean_std(cell: Mapping[str, Any]) -> tuple[float, float]:
+    m, s = cell.get("mean"), cell.get("std")
+    return (float("nan") if m is None else m, 0.0 if s is None else s)
