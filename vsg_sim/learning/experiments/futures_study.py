@@ -65,7 +65,9 @@ def run_futures_study(
         "table": "futures",
         "data": plan.extra.get("data"),
         "command": plan.extra.get("command"),
-        "setting": plan.setting().replace(f"K = {plan.futures}", "K as in the rows"),
+        "setting": plan.setting().replace(
+            f"K = {plan.futures} futures per training reference pair", "K futures as in the rows"
+        ),
         "seeds": list(plan.seeds),
         "quick": plan.quick,
         "futures": list(ks),
