@@ -156,3 +156,26 @@ def test_truth_rows_validation() -> None:
         )
     with pytest.raises(ValueError, match="probabilities"):
         _rows(np.array([0.2, math.nan]), np.zeros(2))
+
+
+def test_bootstrap_without_resampling_reproduces_the_expected_metric(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import vsg_sim.learning.expected as expected
+
+    rng = np.random.default_rng(4)
+    n = 600
+    classes = rng.integers(0, 5, n)
+    p = np.minimum(0.9, np.array([0.05, 0.1, 0.2, 0.3, 0.4])[classes] * rng.lognormal(0, 0.6, n))
+    rows = _rows(p, classes, rng.integers(0, 20, n))
+    scores = np.repeat((p * rng.lognormal(0, 0.3, n))[:, None], 3, axis=1)
+    monkeypatch.setattr(expected, "scene_multiplicities", lambda s, c: np.ones((4, s)))
+    cfg = ExpectedConfig(draws=4000, bootstrap=4, bootstrap_draws=1000)
+    rep = expected_report(scores, rows, cfg)["position"]
+    reps = bootstrap_replicates(scores, rows, cfg)["position"]
+    for metric, key in (
+        ("expected_auroc", "auroc"),
+        ("expected_auroc_within_class", "auroc_within_class"),
+    ):
+        assert abs(np.mean(reps[metric]) - rep[key]) < 0.006
+    np.testing.assert_allclose(reps["auroc"], rep["realised_auroc"])

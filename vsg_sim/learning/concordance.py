@@ -142,11 +142,13 @@ def within_class_auroc(
     u: FloatArray, p: FloatArray, q: FloatArray, include: np.ndarray | None = None
 ) -> FloatArray:
     """(R,) mean class AUROC, weighted by each class's entries ``p + q``, over the classes in
-    ``include`` (C,) bool (all when None) that have both outcomes in the row; NaN if none."""
+    ``include`` ((C,) or per row (R, C) bool; all when None) that have both outcomes in the
+    row; NaN if none."""
     den = p * q
     ok = den > 0
     if include is not None:
-        ok &= np.asarray(include, dtype=bool)[None, :]
+        inc = np.asarray(include, dtype=bool)
+        ok &= inc[None, :] if inc.ndim == 1 else inc
     auc = np.where(ok, u / np.where(ok, den, 1.0), 0.0)
     w = np.where(ok, p + q, 0.0)
     total = w.sum(axis=1)

@@ -28,10 +28,14 @@ allows.
 
 :func:`bootstrap_replicates` resamples whole SCENES with replacement (seeded multiplicities,
 the same for every model, so that differences are paired) and returns, per replicate, the
-realised and expected AUROCs (pooled and within class; the expected ones average
-:attr:`ExpectedConfig.bootstrap_draws` outcome draws shared by all replicates and models).
-:func:`difference_interval` turns two models' replicates into the 95% percentile interval of
-their difference.
+realised and expected AUROCs (pooled and within class). The realised labels are data: a
+resampled scene brings its labels. The expected ones are the expected metrics OF the
+resampled set: every copy of a scene gets its own outcomes (an entry of multiplicity ``m``
+has ``Binomial(m, p)`` positive copies), the classes are included by the same rule on the
+copies, and :attr:`ExpectedConfig.bootstrap_draws` draws are averaged (the same draws for
+every model: paired).
+:func:`difference_interval` turns two models' replicates into the 95% basic (pivotal)
+bootstrap interval of their difference.
 """
 
 from __future__ import annotations
@@ -42,6 +46,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import NDArray
 from torch_geometric.data import Data
 
@@ -275,6 +280,26 @@ def scene_multiplicities(num_scenes: int, config: ExpectedConfig) -> NDArray[np.
     ).astype(np.float64)
 
 
+def _class_matrix(index: RankIndex) -> sp.csr_matrix:
+    """(N, C) sparse: entry -> its class segment of a within-class :class:`RankIndex`."""
+    g = index.onehot.shape[1]
+    to_class = sp.csr_matrix(
+        (np.ones(g), (np.arange(g), index.group_class)), shape=(g, index.num_classes)
+    )
+    return sp.csr_matrix(index.onehot @ to_class)
+
+
+def _all_of(w: FloatArray, p: FloatArray, seg: sp.csr_matrix, positive: bool) -> FloatArray:
+    """(R, C) probability that all copies (multiplicities ``w`` (R, N)) of a class's entries
+    are positive (or all negative), outcomes independent."""
+    q = p if positive else 1.0 - p
+    with np.errstate(divide="ignore"):
+        logq = np.log(np.maximum(q, 0.0))
+    # an entry without copies contributes nothing, also where log q = -inf
+    terms = np.where(w > 0, w * np.where(np.isfinite(logq), logq, -1e300)[None, :], 0.0)
+    return np.exp(np.asarray((seg.T @ terms.T).T))
+
+
 def bootstrap_replicates(
     scores: np.ndarray, rows: TruthRows, config: ExpectedConfig | None = None
 ) -> dict[str, dict[str, FloatArray]]:
@@ -288,24 +313,29 @@ def bootstrap_replicates(
     out: dict[str, dict[str, FloatArray]] = {}
     for k, var in enumerate(VARIABILITIES):
         col = _column(scores, rows, k, config)
-        draws = np.concatenate(
-            list(_draw_chunks(col.p, config.bootstrap_draws, _rng(config, k, 1_000_033)))
-        )  # (D, n), shared by all replicates
+        rng = _rng(config, k, 1_000_033)
         y = col.y.astype(np.float64)
         res: dict[str, list[FloatArray]] = {m: [] for m in BOOTSTRAP_METRICS}
-        d = draws.shape[0]
+        d = config.bootstrap_draws
         step = max(1, _CHUNK // d)
+        seg = _class_matrix(col.within)
         for b0 in range(0, config.bootstrap, step):
-            w = mult[b0 : b0 + step][:, col.scenes]  # (b, n) entry weights
+            w = mult[b0 : b0 + step][:, col.scenes]  # (b, n) entry multiplicities
             res["auroc"].append(pooled_auroc(*concordance(col.pooled, w * y, w * (1 - y))))
             res["auroc_within_class"].append(
                 within_class_auroc(*concordance(col.within, w * y, w * (1 - y)))
             )
-            pos = (w[:, None, :] * draws[None, :, :]).reshape(-1, len(y))
-            neg = (w[:, None, :] * (1.0 - draws)[None, :, :]).reshape(-1, len(y))
+            # every copy of a resampled entry gets its own outcome: Binomial(m, p) positives
+            pos = rng.binomial(np.repeat(w[:, None, :], d, axis=1).astype(np.int64), col.p)
+            pos = pos.reshape(-1, len(y)).astype(np.float64)
+            neg = np.repeat(w, d, axis=0) - pos
+            # classes included in this replicate (P(both outcomes) over its copies)
+            all_neg = _all_of(w, col.p, seg, positive=False)
+            all_pos = _all_of(w, col.p, seg, positive=True)
+            include = np.repeat((1.0 - all_neg - all_pos) >= config.min_both, d, axis=0)
             e_pooled = pooled_auroc(*concordance(col.pooled, pos, neg)).reshape(-1, d)
             u, pp, qq = concordance(col.within, pos, neg)
-            e_within = within_class_auroc(u, pp, qq, col.include).reshape(-1, d)
+            e_within = within_class_auroc(u, pp, qq, include).reshape(-1, d)
             with np.errstate(invalid="ignore"):
                 res["expected_auroc"].append(np.nanmean(e_pooled, axis=1))
                 res["expected_auroc_within_class"].append(np.nanmean(e_within, axis=1))
@@ -319,17 +349,28 @@ def difference_interval(
     point: float,
     level: float = 0.95,
 ) -> dict[str, float]:
-    """``point`` (the difference a - b on the full test set) with the percentile interval of the
-    replicate differences. ``a`` / ``b`` may be lists of replicate vectors (one per training
-    seed, same multiplicities): the seed-mean difference is resampled."""
+    """``point`` (the difference a - b on the full test set) with its basic (pivotal) bootstrap
+    interval ``[2 point - q_hi, 2 point - q_lo]`` from the quantiles of the replicate
+    differences, which corrects for the bootstrap bias of these ratio statistics (stored as
+    ``bias``, mean replicate minus point, beside the plain percentile interval). ``a`` / ``b``
+    may be lists of replicate vectors (one per training seed, same multiplicities): the
+    seed-mean difference is resampled."""
     ra = np.mean(np.atleast_2d(np.asarray(a, dtype=np.float64)), axis=0)
     rb = np.mean(np.atleast_2d(np.asarray(b, dtype=np.float64)), axis=0)
     diff = ra - rb
     diff = diff[np.isfinite(diff)]
-    if not len(diff):
-        return {"diff": point, "low": math.nan, "high": math.nan, "replicates": 0}
+    if not len(diff) or not math.isfinite(point):
+        return {"diff": point, "low": math.nan, "high": math.nan, "replicates": len(diff)}
     lo, hi = np.quantile(diff, [(1 - level) / 2, (1 + level) / 2])
-    return {"diff": float(point), "low": float(lo), "high": float(hi), "replicates": len(diff)}
+    return {
+        "diff": float(point),
+        "low": float(2 * point - hi),
+        "high": float(2 * point - lo),
+        "percentile_low": float(lo),
+        "percentile_high": float(hi),
+        "bias": float(np.mean(diff) - point),
+        "replicates": len(diff),
+    }
 
 
 def expected_section(
