@@ -2,8 +2,12 @@
 
 Embedding (:mod:`~vsg_sim.learning.embedding`), DeltaVSG and the baselines
 (:mod:`~vsg_sim.learning.models`), training data (:mod:`~vsg_sim.learning.dataset`), training
-(:mod:`~vsg_sim.learning.training`), Platt calibration, checkpoints, metrics, evaluation,
-prediction and the paper's experiments (:mod:`~vsg_sim.learning.experiments`).
+(:mod:`~vsg_sim.learning.training`), training on futures (:mod:`~vsg_sim.learning.futures`),
+Platt calibration, checkpoints, metrics, expected metrics against the generator's true
+probabilities with paired scene bootstraps (:mod:`~vsg_sim.learning.expected`, on the batched
+AUROC of :mod:`~vsg_sim.learning.concordance`), the reference predictors of synthetic data
+(:mod:`~vsg_sim.learning.oracles`), evaluation, prediction, and the experiments: the paper's
+tables and the studies (:mod:`~vsg_sim.learning.experiments`).
 
 >>> from vsg_sim.learning import Predictor
 >>> vsg = Predictor.from_checkpoint().predict(scan)   # the shipped model
@@ -21,6 +25,8 @@ from vsg_sim.learning.checkpoint import (
 from vsg_sim.learning.dataset import GroundTruth, Splits, TrainingError, make_splits, scene_graphs
 from vsg_sim.learning.embedding import EmbeddingConfig, EmbeddingSpec, fit_embedding, scan_graph
 from vsg_sim.learning.evaluation import evaluate_checkpoint, load_truth
+from vsg_sim.learning.expected import ExpectedConfig, TruthRows, expected_report
+from vsg_sim.learning.futures import load_futures
 from vsg_sim.learning.inference import PredictionError, predict_graphs, predict_logits
 from vsg_sim.learning.metrics import Predictions, report
 from vsg_sim.learning.models import ChangeModel, get_model, model_names
@@ -34,6 +40,7 @@ __all__ = [
     "CheckpointError",
     "EmbeddingConfig",
     "EmbeddingSpec",
+    "ExpectedConfig",
     "GroundTruth",
     "PredictionError",
     "Predictions",
@@ -42,11 +49,14 @@ __all__ = [
     "TrainConfig",
     "TrainResult",
     "TrainingError",
+    "TruthRows",
     "VariableSceneGraph",
     "evaluate_checkpoint",
+    "expected_report",
     "fit_embedding",
     "get_model",
     "load_checkpoint",
+    "load_futures",
     "load_truth",
     "make_splits",
     "model_names",
