@@ -22,32 +22,52 @@ Methods (``TspConfig.method``)
                  ``"ortools"``.
 ``"dp"``         exact Held-Karp DP (numpy-vectorised over subset layers), ``O(2^k k^2)`` time,
                  ``O(2^k k)`` memory; refused above :data:`DP_HARD_LIMIT` targets.
-``"ortools"``    OR-Tools routing (dummy end node with zero-cost incoming arcs), first solution
-                 ``PATH_CHEAPEST_ARC``, then ``GUIDED_LOCAL_SEARCH`` under ``time_limit_s``, then
-                 the numpy 2-opt / Or-opt polish (:func:`improve_path`).
+``"ortools"``    OR-Tools routing (one vehicle, dummy end node with zero-cost incoming arcs,
+                 only the TSP local-search operators: relocate, exchange, cross, 2-opt, Or-opt,
+                 Lin-Kernighan). First solution ``first_solution`` (default ``SAVINGS``), then
+                 either ``GUIDED_LOCAL_SEARCH`` under ``time_limit_s`` or, with
+                 ``deterministic``, a search stopped after ``solution_limit`` solutions (default
+                 1: the first solution itself; greedy descent or GLS above); then the numpy
+                 polish: 2-opt / Or-opt (:func:`improve_path`), and in deterministic mode, from
+                 the better of that tour and a nearest-neighbour tour, ``ils_iterations``
+                 seeded double-bridge kicks of the iterated local search.
 ``"heuristic"``  no OR-Tools: nearest neighbour, then :func:`improve_path`, then seeded
                  iterated local search (local double-bridge kicks) for ``ils_iterations``
                  rounds or until ``time_limit_s`` (whichever first; the time limit is ignored
-                 when ``deterministic``). Measured to beat GLS at budgets below ~0.2 s.
+                 when ``deterministic``).
 
 Determinism
 -----------
-GLS never stops on its own, so ``"ortools"`` needs a limit. With a wall-clock limit the result
-depends on machine speed. ``TspConfig(deterministic=True)`` replaces the time limit with a
-solution limit (``solution_limit``), which gives the same tour on every run of the same OR-Tools
-version; DP is always deterministic, ``"heuristic"`` is deterministic when ``deterministic`` is
-set (iteration count only) or when ``ils_iterations`` runs out before the time limit.
+GLS never stops on its own, so the time-limited ``"ortools"`` needs a wall-clock limit and
+its result depends on machine speed. ``TspConfig(deterministic=True)`` uses no clock: OR-Tools
+stops after ``solution_limit`` solutions (one thread; the routing solver is single-threaded)
+and the polish runs a fixed number of seeded kicks, so the same inputs give the same tour on
+every run of the same OR-Tools version. Measured (``benchmarks/bench_tsp.py``, 50 targets): GLS
+spends about 2 ms per solution, so a solution limit that fits a 50 ms budget stops it far from
+the optimum (about 2% median gap at 50 solutions); greedy descent stops at a 3% gap after
+13 ms; the SAVINGS first solution polished by the kicks is within a fraction of a percent in
+about 40 ms, which is the default. DP is always deterministic, ``"heuristic"`` is
+deterministic when ``deterministic`` is set (iteration count only).
 """
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from planners.local_search import (
+    INF,
+    greedy_k,
+    heuristic,
+    improve_path,
+    iterated_local_search,
+    k_of_local_search,
+    nearest_neighbour,
+    with_dummy_end,
+)
 
 __all__ = [
     "COST_SCALE",
@@ -68,11 +88,20 @@ COST_SCALE: int = 1000
 DP_HARD_LIMIT: int = 18
 """Largest target count the exact DP accepts (``2^18 * 18`` states, about 40 MB)."""
 
-_INF: int = 2**60
+_INF = INF
 _MAX_COST: int = 2**40  # per-edge cap (about 1.1e9 km), keeps DP sums far from int64 overflow
 
 Method = Literal["auto", "dp", "ortools", "heuristic"]
 _METHODS: tuple[str, ...] = ("auto", "dp", "ortools", "heuristic")
+FirstSolution = Literal["savings", "path_cheapest_arc", "christofides"]
+LocalSearch = Literal["auto", "descent", "gls"]
+_FIRST_SOLUTIONS: tuple[str, ...] = ("savings", "path_cheapest_arc", "christofides")
+_LOCAL_SEARCHES: tuple[str, ...] = ("auto", "descent", "gls")
+#: The OR-Tools local-search operators that make sense for one open path (the others are for
+#: pickup-and-delivery, optional visits and multiple vehicles, and only cost time).
+_TSP_OPERATORS = frozenset(
+    {"use_relocate", "use_exchange", "use_cross", "use_two_opt", "use_or_opt", "use_lin_kernighan"}
+)
 
 
 @dataclass(frozen=True)
@@ -82,24 +111,32 @@ class TspConfig:
     Attributes:
         method: ``"auto"``, ``"dp"``, ``"ortools"`` or ``"heuristic"`` (see the module docstring).
         exact_max_targets: ``"auto"`` uses the exact DP up to this many targets.
-        time_limit_s: wall-clock budget of guided local search (``"ortools"``), seconds. The
-            model build (a few ms) and the numpy polish come on top.
-        deterministic: reproducible tours: no time limits; ``"ortools"`` stops after
-            ``solution_limit`` solutions, ``"heuristic"`` after ``ils_iterations`` kicks, and
-            ``"auto"`` uses the heuristic above ``exact_max_targets``.
-        solution_limit: number of GLS solutions in deterministic mode.
-        polish: run the numpy 2-opt / Or-opt polish after OR-Tools.
-        ils_iterations: maximum double-bridge kicks of the ``"heuristic"`` method.
-        seed: seed of the ``"heuristic"`` kicks.
+        time_limit_s: wall-clock budget of guided local search (``"ortools"``) or of the kicks
+            (``"heuristic"``), seconds; unused when ``deterministic``.
+        deterministic: reproducible tours, no clock: ``"ortools"`` stops after
+            ``solution_limit`` solutions and polishes with ``ils_iterations`` kicks,
+            ``"heuristic"`` runs ``ils_iterations`` kicks.
+        solution_limit: OR-Tools solutions in deterministic mode (1: the first solution).
+        first_solution: OR-Tools first-solution strategy.
+        local_search: OR-Tools search after the first solution: ``"descent"`` (greedy descent
+            to a local optimum), ``"gls"`` (guided local search: under ``time_limit_s``, or
+            ``solution_limit`` solutions when ``deterministic``), ``"auto"`` (descent when
+            ``deterministic``, else GLS).
+        polish: run the numpy polish after OR-Tools.
+        ils_iterations: double-bridge kicks of the iterated local search (``"heuristic"``, and
+            the polish of deterministic ``"ortools"``).
+        seed: seed of the kicks.
     """
 
     method: Method = "auto"
     exact_max_targets: int = 12
     time_limit_s: float = 0.04
     deterministic: bool = False
-    solution_limit: int = 50
+    solution_limit: int = 1
+    first_solution: FirstSolution = "savings"
+    local_search: LocalSearch = "auto"
     polish: bool = True
-    ils_iterations: int = 30
+    ils_iterations: int = 60
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -112,6 +149,15 @@ class TspConfig:
             )
         if not (np.isfinite(self.time_limit_s) and self.time_limit_s > 0):
             raise ValueError(f"TspConfig.time_limit_s must be > 0, got {self.time_limit_s}")
+        if self.first_solution not in _FIRST_SOLUTIONS:
+            raise ValueError(
+                f"TspConfig.first_solution must be one of {_FIRST_SOLUTIONS}, "
+                f"got {self.first_solution!r}"
+            )
+        if self.local_search not in _LOCAL_SEARCHES:
+            raise ValueError(
+                f"TspConfig.local_search must be one of {_LOCAL_SEARCHES}, got {self.local_search!r}"
+            )
         if self.solution_limit < 1:
             raise ValueError(f"TspConfig.solution_limit must be >= 1, got {self.solution_limit}")
         if self.ils_iterations < 0:
@@ -126,7 +172,8 @@ class TspResult:
         order: visiting order, node indices into the distance matrix (``start`` excluded).
         cost: integer path cost in :data:`COST_SCALE` units (millimetres).
         length_m: path length recomputed on the float matrix, metres.
-        method: ``"trivial"``, ``"dp"``, ``"ortools"``, ``"ortools+polish"``, ``"heuristic"``.
+        method: ``"trivial"``, ``"dp"``, ``"ortools"``, ``"ortools+polish"``,
+            ``"ortools+ils"`` (deterministic polish with kicks), ``"heuristic"``.
         optimal: True when the order is provably optimal (DP, or at most 2 targets).
     """
 
@@ -243,240 +290,6 @@ def _backtrack(parent: NDArray[np.int8], mask: int, last: int) -> list[int]:
     return seq[::-1]
 
 
-# ------------------------------------------------------------------------- numpy local search
-def _with_dummy_end(cost: NDArray[np.int64]) -> NDArray[np.int64]:
-    """Append a dummy end node (last row/column, all zero) so an open path becomes a fixed-end one."""
-    m = cost.shape[0]
-    ext = np.zeros((m + 1, m + 1), dtype=np.int64)
-    ext[:m, :m] = cost
-    return ext
-
-
-@lru_cache(maxsize=64)
-def _move_masks(k: int) -> tuple[NDArray[np.bool_], tuple[NDArray[np.bool_], ...]]:
-    """Invalid-move masks for a path with ``k`` movable positions (cached per ``k``)."""
-    pos = np.arange(1, k + 1)
-    two_opt_bad = pos[None, :] <= pos[:, None]  # need j > i
-    or_bad = []
-    for seg in (1, 2, 3):
-        s = np.arange(1, k - seg + 2)[:, None]
-        j = np.arange(0, k + 1)[None, :]
-        or_bad.append((j >= s - 1) & (j <= s + seg - 1))
-    return two_opt_bad, tuple(or_bad)
-
-
-def _local_search(ext: NDArray[np.int64], path: NDArray[np.int64], max_rounds: int) -> int:
-    """Best-improvement 2-opt + Or-opt (segments of 1-3, both orientations), in place.
-
-    ``path`` ``(k+2,)``: node 0 (start) first, the dummy end last; only positions ``1..k`` move.
-    Works for asymmetric matrices (reversed segments are costed with reversed arcs). Every
-    round permutes the matrix into path order once, so all deltas are slices of one array.
-    Returns the number of improving moves applied.
-    """
-    k = path.size - 2
-    n_moves = 0
-    if k < 2:
-        return 0
-    two_opt_bad, or_bad = _move_masks(k)
-    for _ in range(max_rounds):
-        m = ext[np.ix_(path, path)]  # (k+2, k+2), m[u, v] = cost(path[u] -> path[v])
-        fwd = np.diagonal(m, 1)  # (k+1,) arc u -> u+1
-        bwd = np.diagonal(m, -1)  # (k+1,) arc u+1 -> u
-        f_cum = np.concatenate([[0], np.cumsum(fwd)])  # (k+2,)
-        b_cum = np.concatenate([[0], np.cumsum(bwd)])
-        internal = b_cum[1 : k + 1] - f_cum[1 : k + 1]  # (k,) at positions 1..k
-        d2 = (
-            m[0:k, 1 : k + 1]
-            + m[1 : k + 1, 2 : k + 2]
-            - fwd[0:k, None]
-            - fwd[None, 1 : k + 1]
-            + internal[None, :]
-            - internal[:, None]
-        )
-        d2[two_opt_bad] = _INF
-        flat = int(np.argmin(d2))
-        i2, j2 = divmod(flat, k)
-        best_delta = int(d2[i2, j2])
-        best_move: tuple[int, int, int, int] | None = None
-        if best_delta < 0:
-            best_move = (0, i2 + 1, j2 + 1, 0)
-        else:
-            best_delta = 0
-        for seg in (1, 2, 3):
-            if seg >= k:
-                break
-            ns = k - seg + 1  # segment starts s = 1..ns, ends e = s + seg - 1
-            removal = fwd[0:ns] + fwd[seg : seg + ns] - np.diagonal(m, seg + 1)[0:ns]
-            base = -fwd[None, 0 : k + 1] - removal[:, None]
-            ins_f = base + m[0 : k + 1, 1 : ns + 1].T + m[seg : seg + ns, 1 : k + 2]
-            ins_f[or_bad[seg - 1]] = _INF
-            flat = int(np.argmin(ins_f))
-            r, c = divmod(flat, k + 1)
-            if ins_f[r, c] < best_delta:
-                best_delta = int(ins_f[r, c])
-                best_move = (seg, r + 1, c, 0)
-            if seg > 1:
-                inner = (b_cum[seg : seg + ns] - b_cum[1 : ns + 1]) - (
-                    f_cum[seg : seg + ns] - f_cum[1 : ns + 1]
-                )
-                ins_r = (
-                    base
-                    + m[0 : k + 1, seg : seg + ns].T
-                    + m[1 : ns + 1, 1 : k + 2]
-                    + inner[:, None]
-                )
-                ins_r[or_bad[seg - 1]] = _INF
-                flat = int(np.argmin(ins_r))
-                r, c = divmod(flat, k + 1)
-                if ins_r[r, c] < best_delta:
-                    best_delta = int(ins_r[r, c])
-                    best_move = (seg, r + 1, c, 1)
-        if best_move is None:
-            break
-        kind, i, j, rev = best_move
-        if kind == 0:
-            path[i : j + 1] = path[i : j + 1][::-1].copy()
-        else:
-            segment = path[i : i + kind].copy()
-            if rev:
-                segment = segment[::-1]
-            rest = np.concatenate([path[:i], path[i + kind :]])
-            insert_at = j + 1 if j < i else j + 1 - kind
-            path[:] = np.concatenate([rest[:insert_at], segment, rest[insert_at:]])
-        n_moves += 1
-    return n_moves
-
-
-def _path_cost(ext: NDArray[np.int64], path: NDArray[np.int64]) -> int:
-    return int(ext[path[:-1], path[1:]].sum())
-
-
-def _double_bridge(path: NDArray[np.int64], rng: np.random.Generator) -> NDArray[np.int64]:
-    """A local double-bridge kick: swap two adjacent segments inside a window of <= 30 positions."""
-    k = path.size - 2
-    window = min(k, 30)
-    lo = int(rng.integers(1, k - window + 2))
-    a, b, c = (int(x) for x in np.sort(rng.choice(np.arange(lo, lo + window), 3, replace=False)))
-    out = path.copy()
-    out[a:c] = np.concatenate([path[b:c], path[a:b]])
-    return out
-
-
-def improve_path(
-    cost: NDArray[np.int64], order: ArrayLike, *, max_rounds: int = 10_000
-) -> NDArray[np.int64]:
-    """Polish an open path with 2-opt and Or-opt moves until no move improves it.
-
-    Args:
-        cost: integer costs ``(k+1, k+1)``; node 0 is the start, ``1..k`` the targets.
-        order: a permutation of ``1..k``, shape ``(k,)``.
-        max_rounds: cap on improving moves.
-
-    Returns:
-        The improved order, shape ``(k,)`` (never worse than ``order``).
-    """
-    seq = np.asarray(order, dtype=np.int64)
-    k = cost.shape[0] - 1
-    if seq.shape != (k,) or not np.array_equal(np.sort(seq), np.arange(1, k + 1)):
-        raise ValueError(f"order must be a permutation of 1..{k}, got {seq.tolist()}")
-    ext = _with_dummy_end(cost)
-    path = np.concatenate([[0], seq, [k + 1]]).astype(np.int64)
-    _local_search(ext, path, max_rounds)
-    return path[1:-1].copy()
-
-
-def _nearest_neighbour(cost: NDArray[np.int64]) -> NDArray[np.int64]:
-    k = cost.shape[0] - 1
-    left = np.ones(k + 1, dtype=bool)
-    left[0] = False
-    cur = 0
-    out = np.empty(k, dtype=np.int64)
-    for t in range(k):
-        row = np.where(left, cost[cur], _INF)
-        cur = int(np.argmin(row))
-        out[t] = cur
-        left[cur] = False
-    return out
-
-
-def _heuristic(
-    cost: NDArray[np.int64], iterations: int, seed: int, time_limit_s: float | None
-) -> NDArray[np.int64]:
-    t0 = time.perf_counter()
-    k = cost.shape[0] - 1
-    ext = _with_dummy_end(cost)
-    best = np.concatenate([[0], _nearest_neighbour(cost), [k + 1]]).astype(np.int64)
-    _local_search(ext, best, 10_000)
-    if k < 8:
-        return best[1:-1].copy()
-    best_cost = _path_cost(ext, best)
-    rng = np.random.default_rng(seed)
-    for _ in range(iterations):
-        if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
-            break
-        cand = _double_bridge(best, rng)
-        _local_search(ext, cand, 10_000)
-        c = _path_cost(ext, cand)
-        if c < best_cost:
-            best, best_cost = cand, c
-    return best[1:-1].copy()
-
-
-def _greedy_k(cost: NDArray[np.int64], k: int, first: int) -> NDArray[np.int64]:
-    """Nearest-neighbour path from node 0 over ``k`` of the targets ``1..m``, first visiting ``first``."""
-    m = cost.shape[0] - 1
-    left = np.ones(m + 1, dtype=bool)
-    left[[0, first]] = False
-    out = [first]
-    cur = first
-    for _ in range(k - 1):
-        cur = int(np.argmin(np.where(left, cost[cur], _INF)))
-        out.append(cur)
-        left[cur] = False
-    return np.asarray(out, dtype=np.int64)
-
-
-def _k_of_local_search(
-    cost: NDArray[np.int64], order: NDArray[np.int64], max_rounds: int = 1000
-) -> NDArray[np.int64]:
-    """Improve a path over ``k`` of the targets: 2-opt / Or-opt, and drop-one-insert-another.
-
-    ``cost`` ``(m+1, m+1)``, ``order`` ``(k,)`` distinct values in ``1..m``; returns ``(k,)``.
-    """
-    m = cost.shape[0] - 1
-    k = order.size
-    sel = order.astype(np.int64).copy()
-    for _ in range(max_rounds):
-        sub = np.concatenate([[0], sel])
-        local = improve_path(cost[np.ix_(sub, sub)], np.arange(1, k + 1))
-        sel = sub[local]
-        ext = _with_dummy_end(cost)
-        dummy = m + 1
-        p = np.concatenate([[0], sel, [dummy]])
-        unselected = np.setdiff1d(np.arange(1, m + 1), sel)
-        if unselected.size == 0:
-            break
-        current = _path_cost(ext, p)
-        best_gain = 0
-        best_path: NDArray[np.int64] | None = None
-        for q in range(1, k + 1):
-            pr = np.delete(p, q)  # (k+1,) start .. dummy
-            a = pr[:-1][None, :]
-            b = pr[1:][None, :]
-            u = unselected[:, None]
-            ins = ext[a, u] + ext[u, b] - ext[a, b]  # (|U|, k)
-            flat = int(np.argmin(ins))
-            ui, j = divmod(flat, ins.shape[1])
-            new_cost = _path_cost(ext, pr) + int(ins[ui, j])
-            if current - new_cost > best_gain:
-                best_gain = current - new_cost
-                best_path = np.concatenate([pr[: j + 1], [unselected[ui]], pr[j + 1 :]])
-        if best_path is None:
-            break
-        sel = best_path[1:-1]
-    return sel
-
-
 # ------------------------------------------------------------------------------------ OR-Tools
 def _ortools_path(
     cost: NDArray[np.int64],
@@ -484,17 +297,34 @@ def _ortools_path(
 ) -> NDArray[np.int64]:
     """OR-Tools routing on ``cost`` ``(k+1, k+1)`` from node 0; returns target positions ``1..k``."""
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+    from ortools.util import optional_boolean_pb2
 
     k = cost.shape[0] - 1
-    ext = _with_dummy_end(cost)
+    ext = with_dummy_end(cost)
     manager = pywrapcp.RoutingIndexManager(k + 2, 1, [0], [k + 1])
     routing = pywrapcp.RoutingModel(manager)
     transit = routing.RegisterTransitMatrix(ext.tolist())
     routing.SetArcCostEvaluatorOfAllVehicles(transit)
     params = pywrapcp.DefaultRoutingSearchParameters()
-    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
+    params.first_solution_strategy = getattr(
+        routing_enums_pb2.FirstSolutionStrategy, config.first_solution.upper()
+    )
+    operators = params.local_search_operators
+    for op in operators.DESCRIPTOR.fields:
+        setattr(
+            operators,
+            op.name,
+            optional_boolean_pb2.BOOL_TRUE
+            if op.name in _TSP_OPERATORS
+            else optional_boolean_pb2.BOOL_FALSE,
+        )
+    heuristics = routing_enums_pb2.LocalSearchMetaheuristic
+    search = config.local_search
+    if search == "auto":
+        search = "descent" if config.deterministic else "gls"
+    # greedy descent stops at its first local optimum: a budget that needs no clock
     params.local_search_metaheuristic = (
-        routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
+        heuristics.GREEDY_DESCENT if search == "descent" else heuristics.GUIDED_LOCAL_SEARCH
     )
     if config.deterministic:
         params.solution_limit = config.solution_limit
@@ -564,10 +394,7 @@ def solve_open_path(
     cost = cost_full[np.ix_(sub_nodes, sub_nodes)]
     method = cfg.method
     if method == "auto":
-        # deterministic runs (benchmarks, tests) take the seeded numpy search above the DP:
-        # reproducible, and at these sizes as good as OR-Tools under a short time limit
-        large: Method = "heuristic" if cfg.deterministic else "ortools"
-        method = "dp" if k <= cfg.exact_max_targets else large
+        method = "dp" if k <= cfg.exact_max_targets else "ortools"
     if method == "dp":
         if k > DP_HARD_LIMIT:
             raise ValueError(f"exact DP refuses {k} > {DP_HARD_LIMIT} targets; use 'ortools'")
@@ -578,11 +405,19 @@ def solve_open_path(
         return _finish(arr, cost_full, start_i, sub_nodes[pos], "dp", True)
     if method == "heuristic":
         limit = None if cfg.deterministic else cfg.time_limit_s
-        pos = _heuristic(cost, cfg.ils_iterations, cfg.seed, limit)
+        pos = heuristic(cost, cfg.ils_iterations, cfg.seed, limit)
         return _finish(arr, cost_full, start_i, sub_nodes[pos], "heuristic", False)
     pos = _ortools_path(cost, cfg)
     label = "ortools"
-    if cfg.polish:
+    if cfg.polish and cfg.deterministic:
+        # the OR-Tools tour and the nearest-neighbour tour, each polished; kicks from the better
+        # (greedy descent in OR-Tools can stop in a worse local optimum than the numpy polish
+        # of a nearest-neighbour tour, measured at 100 targets)
+        pos = iterated_local_search(
+            cost, [pos, nearest_neighbour(cost)], cfg.ils_iterations, cfg.seed, None
+        )
+        label = "ortools+ils"
+    elif cfg.polish:
         pos = improve_path(cost, pos)
         label = "ortools+polish"
     return _finish(arr, cost_full, start_i, sub_nodes[pos], label, False)
@@ -641,7 +476,7 @@ def solve_k_of_open_path(
         pos = np.asarray(_backtrack(parent, int(layer[row]), last), dtype=np.int64) + 1
         return _finish(arr, cost_full, start_i, sub_nodes[pos], "dp", True)
     firsts = np.argsort(cost[0, 1:], kind="stable")[:n_starts] + 1
-    starts = [_greedy_k(cost, k, int(f)) for f in firsts]
-    polished = [_k_of_local_search(cost, pos) for pos in starts]
+    starts = [greedy_k(cost, k, int(f)) for f in firsts]
+    polished = [k_of_local_search(cost, pos) for pos in starts]
     best = min(polished, key=lambda pos: path_length(cost, 0, pos))
     return _finish(arr, cost_full, start_i, sub_nodes[best], "heuristic", False)

@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from vsg_sim.benchmark.protocol import PROTOCOLS, Protocol
 from vsg_sim.data.scene import SPLITS, Split
 from vsg_sim.data.taxonomy import suggest
 
@@ -21,17 +22,31 @@ DEFAULT_PLANNERS = (
     "vsg",
     "class_prior",
     "expected_distance",
+    "adaptive",
     "vsg_true_prob",
+    "expected_distance_true_prob",
     "oracle",
 )
 #: Planners fed DeltaVSG's predictions.
-MODEL_PLANNERS = frozenset({"vsg", "expected_distance"})
+MODEL_PLANNERS = frozenset({"vsg", "expected_distance", "adaptive", "adaptive_activity", "ppo"})
+#: Planners defined outside ``planners/`` (they need the learning stack): name -> the module
+#: whose import registers them (``planners.register_planner``). The benchmark's one hook.
+EXTERNAL_PLANNERS = {"ppo": "vsg_sim.rl.planner"}
 #: Planners that read ground truth (marked ``*`` in every table and figure).
-GROUND_TRUTH_PLANNERS = frozenset({"oracle", "vsg_true_prob"})
+GROUND_TRUTH_PLANNERS = frozenset({"oracle", "vsg_true_prob", "expected_distance_true_prob"})
 #: The project's own planner, compared with VSG-Planner in the summary.
-OWN_PLANNER = "expected_distance"
+OWN_PLANNER = "adaptive"
 QUICK_PAIRS = 8
 QUICK_N = (1, 2, 3)
+
+
+def load_external_planners(names: tuple[str, ...] | list[str]) -> None:
+    """Import the modules of the :data:`EXTERNAL_PLANNERS` among ``names`` (registers them)."""
+    import importlib
+
+    for name in names:
+        if name in EXTERNAL_PLANNERS:
+            importlib.import_module(EXTERNAL_PLANNERS[name])
 
 
 class BenchmarkError(ValueError):
@@ -53,6 +68,8 @@ class BenchmarkConfig:
         max_pairs: use only the first pairs of a seeded shuffle (``None``: all).
         record_pairs: pairs written to the Rerun recording.
         out: output folder.
+        protocol: which changes count, how tours are planned and charged, what is sensed
+            (:class:`~vsg_sim.benchmark.protocol.Protocol`; presets in ``PROTOCOLS``).
     """
 
     data: Path | None = None
@@ -65,11 +82,13 @@ class BenchmarkConfig:
     max_pairs: int | None = None
     record_pairs: int = 8
     out: Path = Path("runs/benchmark")
+    protocol: Protocol = PROTOCOLS["default"]
 
     def __post_init__(self) -> None:
         from planners import available_planners
 
-        known = available_planners()
+        load_external_planners(self.planners)
+        known = tuple(sorted(set(available_planners()) | set(EXTERNAL_PLANNERS)))
         if not self.planners:
             raise BenchmarkError("give at least one planner")
         for p in self.planners:
@@ -85,6 +104,8 @@ class BenchmarkConfig:
             raise BenchmarkError(f"workers must be >= 1, got {self.workers}")
         if self.max_pairs is not None and self.max_pairs < 1:
             raise BenchmarkError(f"max_pairs must be >= 1, got {self.max_pairs}")
+        if not isinstance(self.protocol, Protocol):
+            raise BenchmarkError(f"protocol must be a Protocol, got {type(self.protocol).__name__}")
         if self.record_pairs < 0:
             raise BenchmarkError(f"record_pairs must be >= 0, got {self.record_pairs}")
         object.__setattr__(self, "n_values", tuple(sorted(set(self.n_values))))
@@ -127,7 +148,14 @@ def config_to_json(config: BenchmarkConfig, root: str) -> dict[str, Any]:
     d["data"] = root
     d["out"] = str(config.out)
     d["checkpoint"] = str(config.checkpoint) if config.checkpoint else "shipped default"
+    d["protocol"]["changes"] = list(config.protocol.changes)
+    d["protocol"]["preset"] = protocol_preset(config.protocol)
     return d
+
+
+def protocol_preset(protocol: Protocol) -> str:
+    """The name of the preset ``protocol`` equals, or ``"custom"``."""
+    return next((k for k, v in PROTOCOLS.items() if v == protocol), "custom")
 
 
 def episode_to_json(r: EpisodeResult) -> dict[str, Any]:

@@ -11,6 +11,7 @@ import sys
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 from vsg_sim.benchmark import (
     DEFAULT_PLANNERS,
@@ -21,8 +22,11 @@ from vsg_sim.benchmark import (
     format_summary,
     run_benchmark,
 )
+from vsg_sim.benchmark.protocol import CHARGES, METRICS, PROTOCOLS, SENSINGS, Protocol
 from vsg_sim.cli.common import run_command
+from vsg_sim.cli.executors import add_executor_arguments, executor_config_from_args
 from vsg_sim.data.scene import SPLITS
+from vsg_sim.engine import RunInterrupted
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -50,7 +54,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--seed", type=int, default=d["seed"].default, help="the seed of everything (0)"
     )
     parser.add_argument(
-        "--workers", type=int, default=d["workers"].default, help="parallel processes (1)"
+        "--workers",
+        type=int,
+        default=None,
+        help="parallel processes, or Ray tasks at a time (1; ray: every CPU)",
     )
     parser.add_argument(
         "--checkpoint", type=Path, default=None, help="DeltaVSG checkpoint (default: shipped)"
@@ -67,7 +74,62 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--out", type=Path, default=d["out"].default, help="output folder (runs/benchmark)"
     )
+    add_executor_arguments(parser)
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run journalled in --out (same options): only missing pairs run",
+    )
+    parser.add_argument(
+        "--restart", action="store_true", help="discard an interrupted run in --out and start over"
+    )
+    proto = parser.add_argument_group(
+        "protocol", "what counts and how it is paid (a preset, then single switches over it)"
+    )
+    proto.add_argument(
+        "--protocol",
+        choices=sorted(PROTOCOLS),
+        default="default",
+        help="preset: 'default' (every change, driven metres, object sensing) or 'paper' "
+        "(the published protocol: state+position, planned on 2-D centroids, charged on the "
+        "target's 3-D centroids, labels read on visit)",
+    )
+    proto.add_argument(
+        "--changes",
+        default=None,
+        help="kinds that count, comma-separated subset of state,position,instance (preset's)",
+    )
+    proto.add_argument(
+        "--metric", choices=METRICS, default=None, help="what tours are planned on (preset's)"
+    )
+    proto.add_argument(
+        "--sensing", choices=SENSINGS, default=None, help="what is sensed at a stop (preset's)"
+    )
+    proto.add_argument(
+        "--charge", choices=CHARGES, default=None, help="what a path costs (preset's)"
+    )
     return parser
+
+
+def protocol_from_args(args: argparse.Namespace) -> Protocol:
+    """The preset of ``--protocol`` with the single switches given on top."""
+    protocol = PROTOCOLS[args.protocol]
+    changes: dict[str, Any] = {}
+    if args.changes is not None:
+        kinds = tuple(c.strip() for c in args.changes.split(",") if c.strip())
+        try:
+            Protocol(changes=kinds)
+        except ValueError as exc:
+            raise BenchmarkError(f"--changes {args.changes!r}: {exc}") from None
+        changes["changes"] = kinds
+    for name in ("metric", "sensing", "charge"):
+        if getattr(args, name) is not None:
+            changes[name] = getattr(args, name)
+    try:
+        return replace(protocol, **changes)
+    except ValueError as exc:
+        given = " ".join(f"--{k} {v}" for k, v in changes.items() if k != "changes")
+        raise BenchmarkError(f"--protocol {args.protocol} {given}: {exc}") from None
 
 
 def parse_n(text: str) -> tuple[int, ...]:
@@ -91,11 +153,12 @@ def config_from_args(args: argparse.Namespace) -> BenchmarkConfig:
         planners=tuple(p.strip() for p in args.planners.split(",") if p.strip()),
         n_values=parse_n(args.n),
         seed=args.seed,
-        workers=args.workers,
+        workers=1 if args.workers is None else args.workers,
         checkpoint=args.checkpoint,
         max_pairs=args.max_pairs,
         record_pairs=args.record_pairs,
         out=args.out,
+        protocol=protocol_from_args(args),
     )
     if args.quick:
         config = replace(
@@ -106,11 +169,24 @@ def config_from_args(args: argparse.Namespace) -> BenchmarkConfig:
 
 def _run_cli(args: argparse.Namespace) -> int:
     config = config_from_args(args)
-    doc = run_benchmark(config)
+    executor = executor_config_from_args(args)
+    try:
+        doc = run_benchmark(config, executor=executor, resume=args.resume, restart=args.restart)
+    except RunInterrupted as exc:
+        print(f"\n{exc}", file=sys.stderr)
+        return exc.exit_code
     print(format_summary(doc["summary"], config))
+    run = doc["summary"].get("run", {})
+    if run.get("workers"):
+        rss = ", ".join(f"{w['peak_rss_mb']:.0f}" for w in run["workers"])
+        print(
+            f"{run['executor']['kind']} executor, {len(run['workers'])} worker process(es), "
+            f"peak RSS per worker {rss} MB; {run['pairs_resumed']} of {run['pairs']} pairs "
+            "from the journal"
+        )
     print(
         f"\nresults in {config.out}/ (results.json, episodes.csv, summary.md, distance_to_n.png, "
-        "benchmark.rrd)"
+        "benchmark.rrd, journal.jsonl, manifest.json)"
     )
     return 0
 

@@ -30,6 +30,7 @@ from typing import Any
 import torch
 
 from vsg_sim.cli.common import run_command
+from vsg_sim.cli.executors import add_executor_arguments, executor_config_from_args
 from vsg_sim.data.fileio import check_writable_dir
 from vsg_sim.learning.embedding import EDGE_RELATIONS
 from vsg_sim.learning.expected import ExpectedConfig
@@ -64,6 +65,7 @@ from vsg_sim.learning.experiments.studies import (
     StudyPlan,
     load_study_data,
 )
+from vsg_sim.learning.experiments.tasks import make_run_executor
 from vsg_sim.learning.models import model_class
 from vsg_sim.learning.training import PAIR_SETS, TrainConfig
 
@@ -295,8 +297,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--threads",
         type=int,
         default=1,
-        help="torch threads (1: bit-identical runs, and as fast here for these small graphs)",
+        help="torch threads per run (1: bit-identical runs, and as fast here for these small graphs)",
     )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="runs at a time with --executor ray (default: every CPU); local runs one at a time",
+    )
+    add_executor_arguments(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--quiet", action="store_true", help="no per-run lines")
     return p
@@ -307,6 +316,9 @@ def run_study(args: argparse.Namespace) -> int:
     from vsg_sim.data.taxonomy import default_taxonomy
     from vsg_sim.synth import resolve_data_root
 
+    if args.executor != "local":
+        # The studies share one in-memory data set and journal; they run in this process.
+        raise ValueError(f"--table {args.table} runs locally; --executor {args.executor} is for Tables I-IV")
     plan = study_plan_from_args(args)
     models = study_models(args)
     ks = (
@@ -356,6 +368,7 @@ def run(args: argparse.Namespace) -> int:
     from vsg_sim.synth import resolve_data_root
 
     plan = plan_from_args(args)
+    executor = make_run_executor(executor_config_from_args(args))
     out = check_writable_dir(args.out)
     torch.set_num_threads(args.threads)
     seed_everything(plan.seeds[0])
@@ -373,7 +386,15 @@ def run(args: argparse.Namespace) -> int:
 
     log(f"data {root}: {len(dataset)} scenes, loaded in {time.perf_counter() - t0:.1f} s")
     results = run_experiments(
-        dataset, taxonomy, plan, out, truth, progress=not args.no_progress, log=log
+        dataset,
+        taxonomy,
+        plan,
+        out,
+        truth,
+        progress=not args.no_progress,
+        log=log,
+        executor=executor,
+        threads=args.threads,
     )
     print(results["markdown"])
     print(f"wrote {out} in {time.perf_counter() - t0:.1f} s")
