@@ -318,7 +318,9 @@ def run_study(args: argparse.Namespace) -> int:
 
     if args.executor != "local":
         # The studies share one in-memory data set and journal; they run in this process.
-        raise ValueError(f"--table {args.table} runs locally; --executor {args.executor} is for Tables I-IV")
+        raise ValueError(
+            f"--table {args.table} runs locally; --executor {args.executor} is for Tables I-IV"
+        )
     plan = study_plan_from_args(args)
     models = study_models(args)
     ks = (

@@ -41,6 +41,7 @@ bootstrap interval of their difference.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -336,7 +337,9 @@ def bootstrap_replicates(
             e_pooled = pooled_auroc(*concordance(col.pooled, pos, neg)).reshape(-1, d)
             u, pp, qq = concordance(col.within, pos, neg)
             e_within = within_class_auroc(u, pp, qq, include).reshape(-1, d)
-            with np.errstate(invalid="ignore"):
+            # a replicate whose draws all lack one outcome gives NaN (dropped downstream)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
                 res["expected_auroc"].append(np.nanmean(e_pooled, axis=1))
                 res["expected_auroc_within_class"].append(np.nanmean(e_within, axis=1))
         out[var] = {m: np.concatenate(v) for m, v in res.items()}
