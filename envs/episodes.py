@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import os
 from collections import OrderedDict
 from collections.abc import Mapping
 from functools import lru_cache
@@ -43,15 +44,21 @@ def _sidecar_transforms(root: str) -> dict[str, FloatArray]:
 
     Short-form test rescans carry no transform in ``3RScan.json``; the generator's sidecar
     ``synthetic_ground_truth.json`` does, so the simulated (realised) scan can be placed.
+
+    Raises:
+        EpisodeError: the sidecar exists but cannot be read.
     """
     try:
-        from vsg_sim.synth import SynthError, load_ground_truth
+        from vsg_sim.synth import GROUND_TRUTH_FILE, SynthError, load_ground_truth
     except ImportError:  # pragma: no cover
         return {}
+    if not os.path.lexists(Path(root) / GROUND_TRUTH_FILE):
+        return {}  # real 3RScan: no sidecar
+    # a sidecar that is present but broken is an error, not "no transforms"
     try:
         truth = load_ground_truth(Path(root))
-    except SynthError:
-        return {}
+    except SynthError as exc:
+        raise EpisodeError(f"rescan transforms: {exc}") from exc
     return {p.rescan_id: p.transform for p in truth}
 
 
