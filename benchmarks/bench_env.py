@@ -14,7 +14,8 @@ Then (issue 12) the throughput of ``gymnasium.make_vec`` in one run: steps per s
 env, a sync vector of 2 and an async vector of 2 (one worker process each), random valid
 actions from the masks, episodes of ``--n`` changes with autoreset (resets included, the
 default episode cache of 8 worlds per env), ``--vector-steps`` steps each. ``--skip-timings``
-runs only that part.
+runs only that part; ``--fixed-pair`` runs it on one pair, so that resets come from the cache
+and the figures show the stepping alone.
 """
 
 from __future__ import annotations
@@ -60,6 +61,12 @@ def main() -> None:
         action="store_true",
         help="observe the shipped model's predictions in the throughput part (default off)",
     )
+    ap.add_argument(
+        "--fixed-pair",
+        action="store_true",
+        help="throughput part: every episode on the first pair a seeded reset draws, so every "
+        "reset after the first is a cache hit (what the throughput is without world building)",
+    )
     args = ap.parse_args()
     if not args.skip_timings:
         _timings(args)
@@ -77,6 +84,11 @@ def _throughput(args: argparse.Namespace) -> None:
         "n": args.n,
         "variability": "default" if args.variability else None,
     }
+    if args.fixed_pair:
+        probe = gymnasium.make(envs.ENV_ID, **kwargs)
+        _, info = probe.reset(seed=args.seed)
+        kwargs["pair"] = (info["prior_id"], info["realised_id"])
+        probe.close()
     rates = {}
     workers: list[float] = []
     for label, num, mode in (
@@ -101,7 +113,9 @@ def _throughput(args: argparse.Namespace) -> None:
     stepping = _stepping_rate(kwargs, args)
     print(
         f"throughput (n={args.n}, random valid actions, autoreset, {args.vector_steps} steps"
-        f"{', with predictions' if args.variability else ''}); load {os.getloadavg()[0]:.2f}"
+        f"{', with predictions' if args.variability else ''}"
+        f"{', one fixed pair ' + str(kwargs['pair']) if args.fixed_pair else ''}); "
+        f"load {os.getloadavg()[0]:.2f}"
     )
     for label, rate in rates.items():
         ratio = rate / rates["1 env"]
