@@ -134,8 +134,8 @@ def parse_numbers(text: str, flag: str, kind: type = int) -> tuple[Any, ...]:
     return vals
 
 
-def study_plan_from_args(args: argparse.Namespace) -> StudyPlan:
-    """The :class:`StudyPlan` of ``--table`` (``--quick`` defaults, explicit flags win)."""
+def training_budget(args: argparse.Namespace) -> tuple[tuple[int, ...], int, int]:
+    """(seeds, max epochs, patience): explicit flags, else the ``--quick`` or full defaults."""
     quick = bool(args.quick)
     seeds = parse_seeds(args.seeds) if args.seeds is not None else ((0,) if quick else (0, 1, 2))
     epochs = (
@@ -146,6 +146,13 @@ def study_plan_from_args(args: argparse.Namespace) -> StudyPlan:
         if args.patience is not None
         else (QUICK_PATIENCE if quick else _DEFAULTS.patience)
     )
+    return seeds, epochs, patience
+
+
+def study_plan_from_args(args: argparse.Namespace) -> StudyPlan:
+    """The :class:`StudyPlan` of ``--table`` (``--quick`` defaults, explicit flags win)."""
+    quick = bool(args.quick)
+    seeds, epochs, patience = training_budget(args)
     expected = ExpectedConfig(
         draws=args.draws
         if args.draws is not None
@@ -180,7 +187,7 @@ def study_models(args: argparse.Namespace) -> tuple[str, ...]:
 def plan_from_args(args: argparse.Namespace) -> Plan:
     """The :class:`Plan` of the parsed command line (``--quick`` defaults, explicit flags win)."""
     quick = bool(args.quick)
-    seeds = parse_seeds(args.seeds) if args.seeds is not None else ((0,) if quick else (0, 1, 2))
+    seeds, epochs, patience = training_budget(args)
     if args.models is not None:
         models = parse_models(args.models)
         skipped: tuple[str, ...] = ()
@@ -189,14 +196,6 @@ def plan_from_args(args: argparse.Namespace) -> Plan:
         skipped = tuple(m for m in TABLE1_MODELS if m in QUICK_SKIP)
     else:
         models, skipped = TABLE1_MODELS, ()
-    epochs = (
-        args.epochs if args.epochs is not None else (QUICK_EPOCHS if quick else _DEFAULTS.epochs)
-    )
-    patience = (
-        args.patience
-        if args.patience is not None
-        else (QUICK_PATIENCE if quick else _DEFAULTS.patience)
-    )
     max_pairs = args.max_train_pairs
     if max_pairs is None and quick:
         max_pairs = QUICK_TRAIN_PAIRS

@@ -27,6 +27,18 @@ def pr_curve(y: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return tp[last] / y.sum(), tp[last] / (tp[last] + fp[last])
 
 
+def figure_png(fig: Any, title: str) -> bytes:
+    """A finished Matplotlib figure as PNG bytes (titled, tight layout, 110 dpi); closes it."""
+    import matplotlib.pyplot as plt
+
+    fig.suptitle(title)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return buf.getvalue()
+
+
 def _variability_figure(title: str, draw: Any, xlabel: str, ylabel: str, ylim: float) -> bytes:
     """One panel per variability; ``draw(ax, k)`` fills panel ``k``. Returns PNG bytes."""
     import matplotlib
@@ -44,12 +56,7 @@ def _variability_figure(title: str, draw: Any, xlabel: str, ylabel: str, ylim: f
         ax.set_ylim(0, ylim)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    fig.suptitle(title)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return buf.getvalue()
+    return figure_png(fig, title)
 
 
 def plot_pr_curves(preds: Mapping[str, Predictions], title: str) -> bytes:

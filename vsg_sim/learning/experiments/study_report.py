@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -10,6 +9,7 @@ import numpy as np
 
 from vsg_sim.learning.embedding import VARIABILITIES
 from vsg_sim.learning.expected import BOOTSTRAP_METRICS, difference_interval, headline
+from vsg_sim.learning.experiments.figures import figure_png
 from vsg_sim.learning.experiments.tables import fmt, summarize
 
 #: Metrics of an expected report aggregated over seeds.
@@ -111,12 +111,7 @@ def figure(
         ax.legend(fontsize=7)
     for ax in list(axes.flat)[len(panels) :]:
         ax.axis("off")
-    fig.suptitle(title)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return buf.getvalue()
+    return figure_png(fig, title)
 
 
 def mean_std(cell: Mapping[str, Any]) -> tuple[float, float]:
