@@ -85,7 +85,9 @@ def test_cli_serves_until_interrupted(recording: Path) -> None:
     web_port = int(url.split(":")[2].split("/")[0])
     assert urllib.request.urlopen(url, timeout=10).status == 200
     proc.send_signal(signal.SIGINT)
-    assert proc.wait(timeout=15) == 0
+    # generous: the CLI stops the server (SIGTERM, SIGKILL after 5 s) and exits; one CI-like run
+    # on a loaded 2-core machine took over 15 s
+    assert proc.wait(timeout=45) == 0
     assert wait_until_closed(web_port)
 
 
