@@ -66,11 +66,22 @@ def test_bad_arguments(recording: Path, tmp_path: Path, capsys) -> None:
     assert "truncated" in capsys.readouterr().err
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start_cli(recording: Path) -> tuple[subprocess.Popen[str], str]:
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     args = [sys.executable, "-m", "vsg_sim.review", str(recording), "--web", "--port", "0"]
     proc = subprocess.Popen(
-        [*args, "--grpc-port", "0"], stdout=subprocess.PIPE, text=True, env=env, cwd=REPO
+        [*args, "--grpc-port", "0"],
+        stdout=subprocess.PIPE,
+        text=True,
+        env=env,
+        cwd=REPO,
+        # a shell's background job inherits SIGINT ignored, and Python then installs no Ctrl-C
+        # handler: give the CLI the disposition of a terminal
+        preexec_fn=_default_sigint,
     )
     assert proc.stdout is not None
     for line in proc.stdout:  # the summary table, then the URL
@@ -84,11 +95,12 @@ def test_cli_serves_until_interrupted(recording: Path) -> None:
     proc, url = start_cli(recording)
     web_port = int(url.split(":")[2].split("/")[0])
     assert urllib.request.urlopen(url, timeout=10).status == 200
-    proc.send_signal(signal.SIGINT)
-    # generous: the CLI stops the server (SIGTERM, SIGKILL after 5 s) and exits; one CI-like run
-    # on a loaded 2-core machine took over 15 s
-    assert proc.wait(timeout=45) == 0
-    assert wait_until_closed(web_port)
+    try:
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=15) == 0  # it stops the server (SIGKILL after 5 s) and exits
+        assert wait_until_closed(web_port)
+    finally:
+        proc.kill()  # no-op when it exited; never leave a CLI (and its server) behind
 
 
 def test_server_dies_with_a_killed_cli(recording: Path) -> None:
