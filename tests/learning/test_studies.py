@@ -73,6 +73,7 @@ def test_bad_study_flags(
     for flags in (
         ["--table", "futures", "--futures-list", "0,2"],
         ["--table", "context", "--strengths", "a"],
+        ["--table", "expected", "--executor", "ray"],  # the studies run locally
     ):
         rc = experiments.main(["--data", str(synthetic_root), "--out", str(tmp_path), *flags])
         assert rc == 2
