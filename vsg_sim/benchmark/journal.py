@@ -29,7 +29,7 @@ from vsg_sim.benchmark.config import (
     EpisodeResult,
     PairJob,
 )
-from vsg_sim.data.fileio import OutputError
+from vsg_sim.data.fileio import OutputError, fsync_dir
 from vsg_sim.engine import WorkerInfo
 
 JOURNAL_KIND = "vsg_sim.benchmark.journal"
@@ -207,7 +207,7 @@ class JournalWriter:
         Path(path).unlink(missing_ok=True)
         writer = cls(path)
         writer.append(header)
-        _fsync_dir(Path(path).parent)
+        fsync_dir(Path(path).parent)
         return writer
 
     def append(self, obj: Mapping[str, Any]) -> None:
@@ -230,16 +230,3 @@ class JournalWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)

@@ -32,7 +32,7 @@ from types import TracebackType
 from typing import Any
 
 from vsg_sim.benchmark.journal import JournalState, read_journal
-from vsg_sim.data.fileio import OutputError, atomic_write_json
+from vsg_sim.data.fileio import OutputError, atomic_write_json, fsync_dir
 
 RUN_DIR = ".benchmark-run"
 MANIFEST = "manifest.json"
@@ -57,16 +57,6 @@ def _sha256(path: Path) -> str:
         for block in iter(lambda: f.read(1 << 20), b""):
             h.update(block)
     return h.hexdigest()
-
-
-def _fsync_dir(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 def read_manifest(out: Path) -> dict[str, Any] | None:
@@ -114,7 +104,7 @@ def roll_forward(out: Path, staging: Path) -> None:
     for name in set(replaces) - set(manifest["files"]) - {MANIFEST}:
         (out / name).unlink(missing_ok=True)
     os.replace(staging / MANIFEST, out / MANIFEST)
-    _fsync_dir(out)
+    fsync_dir(out)
     shutil.rmtree(staging, ignore_errors=True)
 
 
