@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 import urllib.request
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -70,7 +71,13 @@ def _default_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def start_cli(recording: Path) -> tuple[subprocess.Popen[str], str]:
+def _ignored_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # what a shell's background job inherits
+
+
+def start_cli(
+    recording: Path, sigint: Callable[[], None] = _default_sigint
+) -> tuple[subprocess.Popen[str], str]:
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     args = [sys.executable, "-m", "vsg_sim.review", str(recording), "--web", "--port", "0"]
     proc = subprocess.Popen(
@@ -79,9 +86,7 @@ def start_cli(recording: Path) -> tuple[subprocess.Popen[str], str]:
         text=True,
         env=env,
         cwd=REPO,
-        # a shell's background job inherits SIGINT ignored, and Python then installs no Ctrl-C
-        # handler: give the CLI the disposition of a terminal
-        preexec_fn=_default_sigint,
+        preexec_fn=sigint,  # SIGINT's disposition as the CLI inherits it
     )
     assert proc.stdout is not None
     for line in proc.stdout:  # the summary table, then the URL
@@ -91,8 +96,10 @@ def start_cli(recording: Path) -> tuple[subprocess.Popen[str], str]:
     raise AssertionError("no URL printed")
 
 
-def test_cli_serves_until_interrupted(recording: Path) -> None:
-    proc, url = start_cli(recording)
+@pytest.mark.parametrize("sigint", [_default_sigint, _ignored_sigint], ids=["tty", "background"])
+def test_cli_serves_until_interrupted(recording: Path, sigint: Callable[[], None]) -> None:
+    # also as a background job, which inherits SIGINT ignored: the CLI installs its own handler
+    proc, url = start_cli(recording, sigint)
     web_port = int(url.split(":")[2].split("/")[0])
     assert urllib.request.urlopen(url, timeout=10).status == 200
     try:
@@ -101,6 +108,17 @@ def test_cli_serves_until_interrupted(recording: Path) -> None:
         assert wait_until_closed(web_port)
     finally:
         proc.kill()  # no-op when it exited; never leave a CLI (and its server) behind
+
+
+def test_sigterm_stops_the_server_and_exits_143(recording: Path) -> None:
+    proc, url = start_cli(recording)
+    web_port = int(url.split(":")[2].split("/")[0])
+    try:
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=15) == 143
+        assert wait_until_closed(web_port)
+    finally:
+        proc.kill()
 
 
 def test_server_dies_with_a_killed_cli(recording: Path) -> None:

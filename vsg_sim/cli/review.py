@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -89,21 +90,31 @@ def review(args: argparse.Namespace) -> int:
 
 
 def serve(recording: Path, web_port: int, grpc_port: int) -> int:
-    """Serve ``recording`` until Ctrl-C (or the server stops); 0 on Ctrl-C."""
-    from vsg_sim.benchmark.web_viewer import ViewerError, serve_web_viewer
+    """Serve ``recording`` until Ctrl-C (or the server stops); 0 on Ctrl-C, 143 on SIGTERM.
 
-    with serve_web_viewer(recording, web_port=web_port, grpc_port=grpc_port) as viewer:
-        print(f"\nweb viewer: {viewer.url}", flush=True)
-        print(
-            f"from another machine: ssh -L {viewer.web_port}:127.0.0.1:{viewer.web_port} "
-            f"-L {viewer.grpc_port}:127.0.0.1:{viewer.grpc_port} THIS_HOST, then open the URL "
-            "there.\nCtrl-C stops the viewer.",
-            flush=True,
-        )
-        try:
+    The stop handlers are installed explicitly (:class:`~vsg_sim.engine.SignalGuard`): a
+    background job inherits SIGINT ignored, and Python would then install no Ctrl-C handler.
+    Either way the server is stopped before the command returns.
+    """
+    from vsg_sim.benchmark.web_viewer import ViewerError, serve_web_viewer
+    from vsg_sim.engine import RunInterrupted, SignalGuard
+
+    try:
+        with (
+            SignalGuard(),
+            serve_web_viewer(recording, web_port=web_port, grpc_port=grpc_port) as viewer,
+        ):
+            print(f"\nweb viewer: {viewer.url}", flush=True)
+            print(
+                f"from another machine: ssh -L {viewer.web_port}:127.0.0.1:{viewer.web_port} "
+                f"-L {viewer.grpc_port}:127.0.0.1:{viewer.grpc_port} THIS_HOST, then open the "
+                "URL there.\nCtrl-C stops the viewer.",
+                flush=True,
+            )
             status = viewer.wait()
-        except KeyboardInterrupt:
-            return 0
+    except (KeyboardInterrupt, RunInterrupted) as exc:  # the server is stopped by now
+        signum = exc.signum if isinstance(exc, RunInterrupted) else int(signal.SIGINT)
+        return 0 if signum == signal.SIGINT else 128 + signum
     if status != 0:
         raise ViewerError(f"the rerun web viewer stopped with status {status}")
     return 0
