@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,6 +33,9 @@ from vsg_sim.benchmark.protocol import (
     target_centroid_matrix,
 )
 from vsg_sim.data.labels import pair_labels
+
+if TYPE_CHECKING:
+    from planners import PlanningProblem
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -213,6 +216,42 @@ def planning_matrices(
     return plan, plan
 
 
+def env_planning_problem(
+    env: Any,
+    distances: FloatArray,
+    n: int,
+    change_probs: FloatArray | None,
+    seed: int,
+    supports: NDArray[np.int64] | None = None,
+) -> PlanningProblem:
+    """The :class:`~planners.PlanningProblem` of the env's current episode.
+
+    Args:
+        env: a reset ``VSGChangeDetectionEnv`` (its objects, in action order, and prior scan).
+        distances: (N + 1, N + 1) what tours are planned on; row/column 0 the start.
+        change_probs: (N, 3) the planner's change probabilities, or None.
+        supports: (N,) support indices (see ``PlanningProblem``), or None.
+    """
+    from planners import PlanningProblem
+
+    ids = env.object_ids
+    prior = env.prior_scan.objects
+    rows = np.searchsorted(prior.instance_ids, ids)
+    return PlanningProblem(
+        instance_ids=ids,
+        class_ids=prior.class_ids[rows],
+        centroids=prior.centroids[rows],
+        structural=np.zeros(len(ids), dtype=bool),
+        distances=distances,
+        n_changes=n,
+        change_probs=change_probs,
+        has_state=prior.has_state()[rows],
+        labels=tuple(prior.labels[int(r)] for r in rows),
+        rng=np.random.default_rng(seed),
+        supports=supports,
+    )
+
+
 def run_episode(
     context: WorkerContext, job: PairJob, n: int, planner_name: str, seed: int
 ) -> EpisodeResult:
@@ -222,7 +261,7 @@ def run_episode(
     and senses, or the labels are read), charges the leg, and tells the planner whether the
     inspection found a change that counts (for every object sensed), until n were found.
     """
-    from planners import GroundTruth, Observation, PlanningProblem, make_planner
+    from planners import GroundTruth, Observation, make_planner
     from planners.tsp import TspConfig
 
     t0 = time.perf_counter()
@@ -235,11 +274,8 @@ def run_episode(
     )
     data = context.pair_data(job)
     ids = env.object_ids
-    prior = env.prior_scan.objects
-    rows = np.searchsorted(prior.instance_ids, ids)
     start_xy = np.asarray(env.robot_pose[:2], dtype=np.float64)
     dist, charge = planning_matrices(context, data, start_xy)
-    has_state = prior.has_state()[rows]
     kwargs: dict[str, Any] = {}
     probs = None
     if planner_name in MODEL_PLANNERS:
@@ -252,19 +288,7 @@ def run_episode(
     true_probs = None
     if planner_name in ("vsg_true_prob", "expected_distance_true_prob"):
         true_probs = counted_probabilities(context.true_probabilities(job, ids), protocol)
-    problem = PlanningProblem(
-        instance_ids=ids,
-        class_ids=prior.class_ids[rows],
-        centroids=prior.centroids[rows],
-        structural=np.zeros(len(ids), dtype=bool),
-        distances=dist,
-        n_changes=n,
-        change_probs=probs,
-        has_state=has_state,
-        labels=tuple(prior.labels[int(r)] for r in rows),
-        rng=np.random.default_rng(seed),
-        supports=data.supports,
-    )
+    problem = env_planning_problem(env, dist, n, probs, seed, supports=data.supports)
     load_external_planners((planner_name,))  # spawned workers import the hook themselves
     # reproducible tours: the same seed gives the same numbers on any machine
     planner = make_planner(

@@ -82,27 +82,15 @@ def make_planner_by_name(name: str, policy: str | None, seed: int) -> Any:
 def run_planner_episode(env: Any, planner: Any, seed: int, n: int) -> tuple[float, bool]:
     """Reset ``env`` with ``seed`` and let ``planner`` choose until the env ends the episode
     or the planner stops; (metres driven, ``n`` changes found)."""
-    from planners import Observation, PlanningProblem
+    from planners import Observation
+    from vsg_sim.benchmark.episodes import env_planning_problem
 
     env.reset(seed=seed, options={"n": n})
-    ids = env.object_ids
-    prior = env.prior_scan.objects
-    rows = np.searchsorted(prior.instance_ids, ids)
     dist = env.distance_matrix()
     dist = np.where(np.isfinite(dist), dist, 1e4)  # as the benchmark does
-    problem = PlanningProblem(
-        instance_ids=ids,
-        class_ids=prior.class_ids[rows],
-        centroids=prior.centroids[rows],
-        structural=np.zeros(len(ids), dtype=bool),
-        distances=dist,
-        n_changes=n,
-        change_probs=env.variability,
-        has_state=prior.has_state()[rows],
-        rng=np.random.default_rng(seed),
-    )
+    problem = env_planning_problem(env, dist, n, env.variability, seed)
     planner.reset(problem)
-    obs = Observation.initial(len(ids))
+    obs = Observation.initial(len(problem.instance_ids))
     total, success = 0.0, False
     while (target := planner.next_target(obs)) is not None:
         _, _, terminated, truncated, info = env.step(int(target))
