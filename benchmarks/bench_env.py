@@ -30,10 +30,10 @@ from pathlib import Path
 import gymnasium
 import numpy as np
 
-import envs
-from envs.change_detection import VSGChangeDetectionEnv
-from envs.rooms import demo_dataset
+import vsg_sim.envs
 from vsg_sim.data.scene import Dataset
+from vsg_sim.envs.change_detection import VSGChangeDetectionEnv
+from vsg_sim.envs.rooms import demo_dataset
 
 
 def _dataset(arg: str) -> Dataset | Path | None:
@@ -85,7 +85,7 @@ def _throughput(args: argparse.Namespace) -> None:
         "variability": "default" if args.variability else None,
     }
     if args.fixed_pair:
-        probe = gymnasium.make(envs.ENV_ID, **kwargs)
+        probe = gymnasium.make(vsg_sim.envs.ENV_ID, **kwargs)
         _, info = probe.reset(seed=args.seed)
         kwargs["pair"] = (info["prior_id"], info["realised_id"])
         probe.close()
@@ -96,7 +96,7 @@ def _throughput(args: argparse.Namespace) -> None:
         ("sync x2", 2, "sync"),
         ("async x2", 2, "async"),
     ):
-        venv = gymnasium.make_vec(envs.ENV_ID, num, vector_mode=mode, **kwargs)
+        venv = gymnasium.make_vec(vsg_sim.envs.ENV_ID, num, vector_mode=mode, **kwargs)
         rng = np.random.default_rng(args.seed)
         venv.reset(seed=[args.seed + i for i in range(num)])
         for _ in range(20):  # warm-up: imports, template caches, first worlds
@@ -142,7 +142,7 @@ def _rss_mb(pid: int) -> float:
 
 def _stepping_rate(kwargs: dict[str, object], args: argparse.Namespace) -> tuple[float, float]:
     """(steps/s counting step() time only, share of wall time spent in reset()) of one env."""
-    env = gymnasium.make(envs.ENV_ID, **kwargs)
+    env = gymnasium.make(vsg_sim.envs.ENV_ID, **kwargs)
     rng = np.random.default_rng(args.seed)
     env.reset(seed=args.seed)
     step_t = reset_t = 0.0

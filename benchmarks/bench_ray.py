@@ -43,7 +43,7 @@ import numpy as np
 
 from vsg_sim.benchmark import QUICK_N, QUICK_PAIRS, BenchmarkConfig, run_benchmark
 from vsg_sim.benchmark.journal import read_journal
-from vsg_sim.engine import ExecutorConfig
+from vsg_sim.runtime import ExecutorConfig
 
 WORKERS = (1, 2)
 PROJECT_TO = (1, 2, 4, 8, 16, 32, 64)

@@ -12,7 +12,7 @@ method measured. Medians over instances, worst gap over instances, wall and CPU 
 benchmark uses above the exact DP (``TspConfig(deterministic=True)``); the script prints
 whether it meets the target at 50 targets (median gap <= 1%, worst <= 2.5%, <= 50 ms).
 
-Planners: :func:`planners.synthetic.random_problem` (random points, Beta-distributed true
+Planners: :func:`vsg_sim.planners.synthetic.random_problem` (random points, Beta-distributed true
 probabilities, calibrated Bernoulli ground truth; ``noise`` is logit noise on the probabilities
 the planners see). Only trials with at least ``n`` changes count. Reported, with bootstrap 95%
 CIs over trials: the share of trials where vsg is shorter than coverage, the mean speed-up
@@ -34,8 +34,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from planners import TspConfig, make_planner, simulate_on_matrix, solve_open_path
-from planners.synthetic import random_problem
+from vsg_sim.planners import TspConfig, make_planner, simulate_on_matrix, solve_open_path
+from vsg_sim.planners.synthetic import random_problem
 
 
 def peak_rss_mb() -> float:

@@ -14,7 +14,7 @@ import argparse
 
 import numpy as np
 
-from envs.change_detection import VSGChangeDetectionEnv
+from vsg_sim.envs.change_detection import VSGChangeDetectionEnv
 from vsg_sim.synth import default_dataset_root
 
 

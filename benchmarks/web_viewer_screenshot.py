@@ -19,11 +19,11 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))  # the browser helpers live with the tests
 
-from tests.benchmark.browser_helpers import capture_viewer, colour_pixels, png_pixels  # noqa: E402
-from vsg_sim.benchmark.recording import CHANGE_RGB, RecordingError  # noqa: E402
-from vsg_sim.benchmark.recording_reader import read_recording  # noqa: E402
-from vsg_sim.benchmark.web_viewer import serve_web_viewer  # noqa: E402
+from tests.recording.browser_helpers import capture_viewer, colour_pixels, png_pixels  # noqa: E402
 from vsg_sim.data.fileio import atomic_write_bytes  # noqa: E402
+from vsg_sim.recording.reader import read_recording  # noqa: E402
+from vsg_sim.recording.web import serve_web_viewer  # noqa: E402
+from vsg_sim.recording.writer import CHANGE_RGB, RecordingError  # noqa: E402
 
 
 def main() -> int:

@@ -4,7 +4,7 @@ Importing this package registers the environment (a string entry point, so MuJoC
 only when an env is made)::
 
     import gymnasium
-    import envs  # or: import vsg_sim
+    import vsg_sim.envs  # or: import vsg_sim
 
     env = gymnasium.make("VSGChangeDetection-v0", dataset="path/to/3rscan-format-root")
     venv = gymnasium.make_vec("VSGChangeDetection-v0", 2)  # with action_masks()
@@ -26,7 +26,7 @@ if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
 ENV_ID = "VSGChangeDetection-v0"
 #: The factory above the env and the learning code: it adds the shipped model's predictions
 #: (``envs`` itself never imports ``vsg_sim.learning``; the class is
-#: ``envs.change_detection:VSGChangeDetectionEnv``).
+#: ``vsg_sim.envs.change_detection:VSGChangeDetectionEnv``).
 ENTRY_POINT = "vsg_sim.rl.factory:make_env"
 VECTOR_ENTRY_POINT = "vsg_sim.rl.factory:make_vector_env"
 #: The registered time limit: the default ``max_objects`` (the env truncates itself at

@@ -1,8 +1,8 @@
 """The Gymnasium environment ``VSGChangeDetection-v0``: find changes in a scene that moved on.
 
 This module is the task (reset, step, reward, termination, masks, render). The parts live
-beside it: :mod:`envs.config` (options), :mod:`envs.episodes` (data set, pairs, ground truth),
-:mod:`envs.pair_world` (the simulated pair and its physics queries), :mod:`envs.observation`.
+beside it: :mod:`vsg_sim.envs.config` (options), :mod:`vsg_sim.envs.episodes` (data set, pairs, ground truth),
+:mod:`vsg_sim.envs.pair_world` (the simulated pair and its physics queries), :mod:`vsg_sim.envs.observation`.
 """
 
 from __future__ import annotations
@@ -19,14 +19,14 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from envs.actions import InvalidActionError, parse_action
-from envs.config import COORD_LIMIT, DISTANCE_LIMIT, EnvConfig, EpisodeError
-from envs.episodes import EpisodeSource, default_dataset_root, pair_transform
-from envs.observation import ObservationBuilder, VariabilitySource
-from envs.pair_world import PairWorld
-from envs.sensing import Reading
 from vsg_sim.data.scene import Dataset, Scan, Scene
 from vsg_sim.data.taxonomy import Taxonomy, default_taxonomy
+from vsg_sim.envs.actions import InvalidActionError, parse_action
+from vsg_sim.envs.config import COORD_LIMIT, DISTANCE_LIMIT, EnvConfig, EpisodeError
+from vsg_sim.envs.episodes import EpisodeSource, default_dataset_root, pair_transform
+from vsg_sim.envs.observation import ObservationBuilder, VariabilitySource
+from vsg_sim.envs.pair_world import PairWorld
+from vsg_sim.envs.sensing import Reading
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -64,7 +64,7 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
     ``ValueError``). The mask of the allowed actions is ``info["action_mask"]`` (int8, after
     every reset and step) and :meth:`action_masks` (bool; sb3-contrib's name). Anything outside
     the space (fractional, non-finite, negative, too large) raises
-    :class:`~envs.actions.InvalidActionError` (a ``ValueError``).
+    :class:`~vsg_sim.envs.actions.InvalidActionError` (a ``ValueError``).
 
     ## Observation Space
 
@@ -75,7 +75,7 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
     ``changes_to_find``, ``robot_pose``, ``distance`` driven, and ``variability`` (the predicted
     (M, 3) change probabilities) when predictions are given (``gymnasium.make`` gives the shipped
     model's). ``observation="flat"``: one float32 vector of per-object features for MLP
-    policies. Shapes, bounds and the flat layout: :mod:`envs.observation`.
+    policies. Shapes, bounds and the flat layout: :mod:`vsg_sim.envs.observation`.
 
     The full prior scene graph (relationships, attributes, states) is reachable for planners
     through ``env.unwrapped``: ``prior_scan``, ``scene``, ``object_ids``,
@@ -112,11 +112,11 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
     ``max_objects=32``, ``observation="flat"`` ...); ``variability`` a checkpoint path,
     ``"default"`` (the shipped DeltaVSG) or ``None`` (no predictions; the registered factory
     :func:`vsg_sim.rl.factory.make_env` turns it into arrays, the env itself is model-free and
-    takes a :class:`~envs.observation.VariabilitySource`). ``reset(options=...)`` accepts
+    takes a :class:`~vsg_sim.envs.observation.VariabilitySource`). ``reset(options=...)`` accepts
     ``dataset_root``, ``scene_id``, ``pair=(prior_id, realised_id)`` and ``n``.
     ``render_mode="rgb_array"`` renders a top-down image (headless: ``MUJOCO_GL=egl``).
     ``gymnasium.make_vec(..., num_envs)`` gives a vector env with ``action_masks()``
-    (:mod:`envs.vector`).
+    (:mod:`vsg_sim.envs.vector`).
 
     ## Version History
 

@@ -7,12 +7,12 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, is_dataclass
 from typing import Any, Literal
 
-from envs.navigation import NavConfig
-from envs.robot import RobotConfig
-from envs.sensing import SensorConfig
-from envs.world import WorldConfig
 from vsg_sim.data.labels import LabelConfig
 from vsg_sim.data.scene import SPLITS, Split
+from vsg_sim.envs.navigation import NavConfig
+from vsg_sim.envs.robot import RobotConfig
+from vsg_sim.envs.sensing import SensorConfig
+from vsg_sim.envs.world import WorldConfig
 
 #: Bounds of coordinates and extents in the observation (m); scans are metres across.
 COORD_LIMIT = 1.0e3
@@ -61,7 +61,7 @@ class EnvConfig:
         cache_size: built episodes (worlds, grids) kept per env for repeated pairs.
         observation: ``"dict"`` (default): a ``Dict`` of padded per-object arrays;
             ``"flat"``: one float32 vector (``M`` rows of per-object features, then globals;
-            layout in :mod:`envs.observation`) for MLP policies.
+            layout in :mod:`vsg_sim.envs.observation`) for MLP policies.
         world, robot, sensor, nav, labels: the parts' configs.
     """
 

@@ -2,7 +2,7 @@
 
 :class:`EpisodeSource` loads the data set (default: the embedded synthetic one), draws a
 (prior, realised) pair for a reset, computes the pair's ground-truth change flags and builds
-(and caches) its :class:`~envs.pair_world.PairWorld`. It knows nothing of rewards or steps.
+(and caches) its :class:`~vsg_sim.envs.pair_world.PairWorld`. It knows nothing of rewards or steps.
 """
 
 from __future__ import annotations
@@ -18,12 +18,12 @@ import numpy as np
 import trimesh
 from numpy.typing import NDArray
 
-from envs.config import EnvConfig, EpisodeError
-from envs.pair_world import PairWorld, build_pair_world
-from envs.world import load_backdrop
 from vsg_sim.data.labels import pair_labels, scene_pairs
 from vsg_sim.data.scene import SPLITS, Dataset, ObjectSet, Scene
 from vsg_sim.data.taxonomy import Taxonomy
+from vsg_sim.envs.config import EnvConfig, EpisodeError
+from vsg_sim.envs.pair_world import PairWorld, build_pair_world
+from vsg_sim.envs.world import load_backdrop
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]

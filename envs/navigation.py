@@ -1,13 +1,13 @@
 """Navigation: an occupancy grid, shortest collision-free paths, viewpoints, distance matrices.
 
 * :func:`build_grid` rasterises the planar footprints of the obstacle objects of a
-  :class:`~envs.world.Placement`, inflated by the base radius (plus a clearance), and the room
+  :class:`~vsg_sim.envs.world.Placement`, inflated by the base radius (plus a clearance), and the room
   walls into an :class:`OccupancyGrid`. A free cell is a position the base's centre can occupy.
 * :class:`GridPlanner` runs Dijkstra (``scipy.sparse.csgraph``) on the 8-connected free cells
   (no corner cutting), caches the result per goal cell, and turns a cell path into a short
   polyline by string pulling (shortcuts whose cells are all free).
 * :func:`find_viewpoints` picks for each object a free, reachable cell from which at least one
-  of its probe points is in sensing range and in line of sight (a :class:`~envs.sensing.RayCaster`
+  of its probe points is in sensing range and in line of sight (a :class:`~vsg_sim.envs.sensing.RayCaster`
   on a world built from the same map), closest to the object first.
 * :meth:`GridPlanner.distance_matrix` gives the (K, K) driving distances between points
   (the start and the viewpoints) that planners use.
@@ -25,8 +25,8 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.sparse.csgraph import connected_components, dijkstra
 
-from envs.sensing import RayCaster
-from envs.world import Placement, RoomBounds
+from vsg_sim.envs.sensing import RayCaster
+from vsg_sim.envs.world import Placement, RoomBounds
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

@@ -26,7 +26,7 @@ back): every entry is 1-D, as Stable-Baselines3's checker and ``MultiInputPolicy
 shipped DeltaVSG's by default). ``object_distances`` are grid shortest paths on the prior map
 from the robot's last stop (the start pose, then the viewpoint of the last inspected object)
 to each object's viewpoint: the row of :meth:`VSGChangeDetectionEnv.distance_matrix` of that
-node; an unreachable viewpoint reads :data:`~envs.config.UNREACHABLE_DISTANCE`.
+node; an unreachable viewpoint reads :data:`~vsg_sim.envs.config.UNREACHABLE_DISTANCE`.
 
 ``"flat"``, one ``Box`` float32 vector of ``M * F + 1`` values: ``M`` rows of the ``F``
 per-object features of :func:`flat_object_features` (:func:`flat_feature_names`), then
@@ -43,10 +43,10 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from envs.config import COORD_LIMIT, DISTANCE_LIMIT, UNREACHABLE_DISTANCE, EnvConfig
-from envs.pair_world import PairWorld
 from vsg_sim.data.scene import Scan
 from vsg_sim.data.taxonomy import Taxonomy
+from vsg_sim.envs.config import COORD_LIMIT, DISTANCE_LIMIT, UNREACHABLE_DISTANCE, EnvConfig
+from vsg_sim.envs.pair_world import PairWorld
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]

@@ -1,7 +1,7 @@
 """One (prior, realised) scan pair built as a simulated world, and its physics queries.
 
 dm_control's split: this module answers *where* (viewpoints, reachable goals, driving along a
-path, what the sensor sees from a point); :mod:`envs.change_detection` decides *what it means*
+path, what the sensor sees from a point); :mod:`vsg_sim.envs.change_detection` decides *what it means*
 (reward, termination, what counts as found). A :class:`PairWorld` is built once per pair and
 reused by the env's episode cache when the pair comes again.
 """
@@ -14,11 +14,12 @@ import numpy as np
 import trimesh
 from numpy.typing import NDArray
 
-from envs.config import EnvConfig, EpisodeError
-from envs.navigation import GridPlanner, Viewpoint, build_grid, find_viewpoint
-from envs.robot import Base, DriveResult
-from envs.sensing import ChangeSensor, RayCaster
-from envs.world import (
+from vsg_sim.data.scene import Scene
+from vsg_sim.envs.config import EnvConfig, EpisodeError
+from vsg_sim.envs.navigation import GridPlanner, Viewpoint, build_grid, find_viewpoint
+from vsg_sim.envs.robot import Base, DriveResult
+from vsg_sim.envs.sensing import ChangeSensor, RayCaster
+from vsg_sim.envs.world import (
     Placement,
     RoomBounds,
     World,
@@ -27,7 +28,6 @@ from envs.world import (
     place_objects,
     transform_objects,
 )
-from vsg_sim.data.scene import Scene
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -135,7 +135,7 @@ def build_pair_world(
     Args:
         rows: (N,) rows of the inspectable objects in the prior scan's object set.
         true_changed: (N,) their ground-truth change flags.
-        transform: (4, 4) realised -> prior frame (:func:`envs.episodes.pair_transform`).
+        transform: (4, 4) realised -> prior frame (:func:`vsg_sim.envs.episodes.pair_transform`).
         backdrop: an optional mesh rendered behind the objects (never sensed).
     """
     cfg = config

@@ -186,7 +186,9 @@ class Base:
         jid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in ROBOT_JOINTS]
         aid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in ROBOT_ACTUATORS]
         if min(jid) < 0 or min(aid) < 0:
-            raise ValueError("the model holds no robot base (add it with envs.robot.add_base)")
+            raise ValueError(
+                "the model holds no robot base (add it with vsg_sim.envs.robot.add_base)"
+            )
         self.qpos_adr = np.array([model.jnt_qposadr[j] for j in jid], dtype=np.int64)
         self.dof_adr = np.array([model.jnt_dofadr[j] for j in jid], dtype=np.int64)
         self.actuator_ids = np.array(aid, dtype=np.int64)

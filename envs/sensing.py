@@ -32,7 +32,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from envs.world import SENSOR_GEOMGROUP, Placement, World
+from vsg_sim.envs.world import SENSOR_GEOMGROUP, Placement, World
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

@@ -2,7 +2,7 @@
 
 ``gymnasium.make_vec("VSGChangeDetection-v0", num_envs)`` uses the registered
 ``vector_entry_point`` :func:`vsg_sim.rl.factory.make_vector_env`, which computes the model's
-predictions once (a :class:`~envs.observation.VariabilityTable`) and calls
+predictions once (a :class:`~vsg_sim.envs.observation.VariabilityTable`) and calls
 :func:`make_vector_env` here: a :class:`MaskedVectorEnv` around Gymnasium's ``SyncVectorEnv``
 (``vector_mode="async"``: ``AsyncVectorEnv``, one spawned process per env), with Gymnasium
 1.x autoreset (``NEXT_STEP`` by default: the step after an episode ended returns the reset
@@ -87,7 +87,7 @@ def make_vector_env(
             forking a process that has imported torch (the predictions) can deadlock its
             workers; scripts need an ``if __name__ == "__main__":`` guard.
     """
-    from envs import ENV_ID
+    from vsg_sim.envs import ENV_ID
 
     if not (isinstance(num_envs, int) and num_envs >= 1):
         raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")

@@ -12,7 +12,7 @@ Names in the compiled model (every body, geom, camera and light is named):
 * ``obj_<instance id>`` (body), ``obj_<id>_visual`` (its shape: a template mesh ``mesh_<id>``
   or a box) and, for template objects that block the base, ``obj_<id>_collision`` (the
   oriented box, alpha 0: it collides but rays and cameras do not see it);
-* the base (see :mod:`envs.robot`).
+* the base (see :mod:`vsg_sim.envs.robot`).
 
 Geom groups: 0 objects and walls (what the sensor's rays see), 1 the base, 2 the floor, 3
 collision boxes,
@@ -32,9 +32,9 @@ import numpy as np
 import trimesh
 from numpy.typing import NDArray
 
-from envs.robot import RobotConfig, add_base
-from envs.templates import build_template, class_rgba, is_lit, template_kind
 from vsg_sim.data.scene import ObjectSet
+from vsg_sim.envs.robot import RobotConfig, add_base
+from vsg_sim.envs.templates import build_template, class_rgba, is_lit, template_kind
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

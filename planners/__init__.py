@@ -1,11 +1,11 @@
 """Planners for active change detection: which object to inspect next.
 
-``planners.tsp`` holds the open-path TSP solvers (the only OR-Tools import); ``planners.base``
+``vsg_sim.planners.tsp`` holds the open-path TSP solvers (the only OR-Tools import); ``vsg_sim.planners.base``
 the interface (:class:`PlanningProblem`, :class:`Observation`, :class:`Planner`,
-:func:`simulate_on_matrix`); ``planners.registry`` the names. See each module's docstring.
+:func:`simulate_on_matrix`); ``vsg_sim.planners.registry`` the names. See each module's docstring.
 """
 
-from planners.base import (
+from vsg_sim.planners.base import (
     GroundTruth,
     Observation,
     Planner,
@@ -14,14 +14,14 @@ from planners.base import (
     combine_change_probabilities,
     simulate_on_matrix,
 )
-from planners.registry import (
+from vsg_sim.planners.registry import (
     PLANNERS,
     UnknownPlannerError,
     available_planners,
     make_planner,
     register_planner,
 )
-from planners.tsp import TspConfig, TspResult, solve_k_of_open_path, solve_open_path
+from vsg_sim.planners.tsp import TspConfig, TspResult, solve_k_of_open_path, solve_open_path
 
 __all__ = [
     "PLANNERS",

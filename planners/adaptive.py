@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from planners.base import (
+from vsg_sim.planners.base import (
     INSTANCE,
     POSITION,
     STATE,
@@ -52,8 +52,8 @@ from planners.base import (
     Observation,
     PlanningProblem,
 )
-from planners.expected import ExpectedDistancePlanner
-from planners.tsp import TspConfig
+from vsg_sim.planners.expected import ExpectedDistancePlanner
+from vsg_sim.planners.tsp import TspConfig
 
 __all__ = [
     "DEFAULT_ACTIVITY_GRID",

@@ -31,7 +31,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from planners.tsp import TspConfig, solve_open_path, validate_distance_matrix
+from vsg_sim.planners.tsp import TspConfig, solve_open_path, validate_distance_matrix
 
 __all__ = [
     "INSTANCE",

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from planners.base import GroundTruth, Observation, PlanningProblem, QueuePlanner, plan_path
-from planners.tsp import TspConfig
+from vsg_sim.planners.base import GroundTruth, Observation, PlanningProblem, QueuePlanner, plan_path
+from vsg_sim.planners.tsp import TspConfig
 
 __all__ = ["CoveragePlanner"]
 

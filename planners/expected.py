@@ -38,7 +38,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
-from planners.base import (
+from vsg_sim.planners.base import (
     GroundTruth,
     Observation,
     Planner,
@@ -46,7 +46,7 @@ from planners.base import (
     combine_change_probabilities,
     plan_path,
 )
-from planners.tsp import TspConfig
+from vsg_sim.planners.tsp import TspConfig
 
 __all__ = ["ExpectedDistancePlanner", "ExpectedDistanceTrueProbPlanner", "expected_distance"]
 

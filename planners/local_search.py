@@ -1,6 +1,6 @@
 """Numpy local search for open paths on integer costs (the TSP's polish and heuristics).
 
-Used by :mod:`planners.tsp` (which documents the methods). Paths are arrays of node positions
+Used by :mod:`vsg_sim.planners.tsp` (which documents the methods). Paths are arrays of node positions
 into a cost matrix ``(k+1, k+1)`` whose node 0 is the start; a dummy end node with zero-cost
 incoming arcs (:func:`with_dummy_end`) turns an open path into one with a fixed end.
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from planners.base import GroundTruth, Observation, PlanningProblem, QueuePlanner
-from planners.tsp import TspConfig, solve_k_of_open_path
+from vsg_sim.planners.base import GroundTruth, Observation, PlanningProblem, QueuePlanner
+from vsg_sim.planners.tsp import TspConfig, solve_k_of_open_path
 
 __all__ = ["OraclePlanner"]
 
@@ -13,7 +13,7 @@ __all__ = ["OraclePlanner"]
 class OraclePlanner(QueuePlanner):
     """Visits only truly changed objects: the shortest open path over any ``n`` of them.
 
-    Exact (:func:`planners.tsp.solve_k_of_open_path` DP) while at most ``exact_max_targets``
+    Exact (:func:`vsg_sim.planners.tsp.solve_k_of_open_path` DP) while at most ``exact_max_targets``
     objects changed, a heuristic above. With the exact solution and noiseless sensing it is a
     lower bound on every planner's distance to the n-th change (distances obeying the triangle
     inequality, as shortest driving paths do). If fewer than ``n`` objects changed it visits them

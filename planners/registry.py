@@ -5,12 +5,12 @@ from __future__ import annotations
 import difflib
 from typing import Any
 
-from planners.adaptive import AdaptiveActivityPlanner, AdaptivePlanner
-from planners.base import Planner
-from planners.coverage import CoveragePlanner
-from planners.expected import ExpectedDistancePlanner, ExpectedDistanceTrueProbPlanner
-from planners.oracle import OraclePlanner
-from planners.vsg_planner import ClassPriorPlanner, VSGPlanner, VSGTrueProbPlanner
+from vsg_sim.planners.adaptive import AdaptiveActivityPlanner, AdaptivePlanner
+from vsg_sim.planners.base import Planner
+from vsg_sim.planners.coverage import CoveragePlanner
+from vsg_sim.planners.expected import ExpectedDistancePlanner, ExpectedDistanceTrueProbPlanner
+from vsg_sim.planners.oracle import OraclePlanner
+from vsg_sim.planners.vsg_planner import ClassPriorPlanner, VSGPlanner, VSGTrueProbPlanner
 
 __all__ = [
     "PLANNERS",

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from planners.base import GroundTruth, PlanningProblem, combine_change_probabilities
+from vsg_sim.planners.base import GroundTruth, PlanningProblem, combine_change_probabilities
 
 __all__ = ["SyntheticEpisode", "random_problem"]
 

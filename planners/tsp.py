@@ -58,7 +58,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from planners.local_search import (
+from vsg_sim.planners.local_search import (
     INF,
     greedy_k,
     heuristic,

@@ -1,7 +1,7 @@
 """VSG-Planner (Looper et al.) and its variants fed with other probabilities.
 
 Rule (the paper's): rank the non-structural objects by their combined change probability
-(:func:`planners.base.combine_change_probabilities`), visit the ``n + 3`` most likely along an
+(:func:`vsg_sim.planners.base.combine_change_probabilities`), visit the ``n + 3`` most likely along an
 open TSP path from the start (the public code used ``n + 4`` by mistake), and if fewer than ``n``
 changes were found, cover the remaining unvisited objects along a TSP path from where the robot
 stands. Ties in the ranking are broken by object index (stable sort), so the rule is
@@ -21,7 +21,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from planners.base import (
+from vsg_sim.planners.base import (
     GroundTruth,
     Observation,
     PlanningProblem,
@@ -29,7 +29,7 @@ from planners.base import (
     combine_change_probabilities,
     plan_path,
 )
-from planners.tsp import TspConfig
+from vsg_sim.planners.tsp import TspConfig
 
 __all__ = ["ClassPriorPlanner", "VSGPlanner", "VSGTrueProbPlanner", "class_rate_table"]
 

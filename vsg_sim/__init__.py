@@ -6,6 +6,6 @@ the ``envs`` package, with a string entry point: MuJoCo is imported only when an
 
 from __future__ import annotations
 
-import envs as _envs  # noqa: F401  (registers VSGChangeDetection-v0)
+import vsg_sim.envs as _envs  # noqa: F401  (registers VSGChangeDetection-v0)
 
 __version__ = "0.1.0"

@@ -12,7 +12,7 @@ import pytest
 
 from tests.benchmark.run_helpers import figures
 from vsg_sim.benchmark import BenchmarkConfig, run_benchmark
-from vsg_sim.engine import ExecutorConfig
+from vsg_sim.runtime import ExecutorConfig
 
 TINY = {"planners": ("coverage", "oracle"), "n_values": (1,), "max_pairs": 2}
 

@@ -32,7 +32,6 @@ from tests.benchmark.run_helpers import (
 )
 from vsg_sim.benchmark import BenchmarkError, run_benchmark
 from vsg_sim.benchmark.journal import JournalWriter, read_journal
-from vsg_sim.benchmark.recording_reader import read_recording
 from vsg_sim.benchmark.run_folder import (
     JOURNAL,
     MANIFEST,
@@ -44,6 +43,7 @@ from vsg_sim.benchmark.run_folder import (
 )
 from vsg_sim.cli.benchmark import main
 from vsg_sim.data.fileio import OutputError
+from vsg_sim.recording.reader import read_recording
 
 
 @pytest.fixture(scope="module")

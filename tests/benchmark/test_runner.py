@@ -10,11 +10,11 @@ import pytest
 
 from vsg_sim.benchmark import BenchmarkConfig, BenchmarkError, run_benchmark
 from vsg_sim.benchmark.metrics import saving_fraction, share_shorter, speedups
-from vsg_sim.benchmark.recording_reader import read_recording
-from vsg_sim.benchmark.web_viewer import rerun_executable
 from vsg_sim.cli.benchmark import main, parse_n
 from vsg_sim.cli.review import main as review_main
 from vsg_sim.learning.prediction import DEFAULT_CHECKPOINT
+from vsg_sim.recording.reader import read_recording
+from vsg_sim.recording.web import rerun_executable
 
 NO_MODEL = ("coverage", "class_prior", "vsg_true_prob", "oracle")
 

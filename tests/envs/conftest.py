@@ -9,9 +9,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported anywhere
 import numpy as np
 import pytest
 
-from envs.robot import RobotConfig
-from envs.rooms import demo_dataset, demo_scene
 from vsg_sim.data.scene import Dataset, Scene
+from vsg_sim.envs.robot import RobotConfig
+from vsg_sim.envs.rooms import demo_dataset, demo_scene
 
 
 @pytest.fixture(scope="session")

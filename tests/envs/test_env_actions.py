@@ -9,9 +9,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from envs.actions import InvalidActionError, parse_action
-from envs.change_detection import VSGChangeDetectionEnv
 from vsg_sim.data.scene import Dataset
+from vsg_sim.envs.actions import InvalidActionError, parse_action
+from vsg_sim.envs.change_detection import VSGChangeDetectionEnv
 
 MAX = 24
 

@@ -13,10 +13,15 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import envs
-from envs.change_detection import EnvConfig, EpisodeError, VSGChangeDetectionEnv, pair_transform
-from envs.rooms import TRANSFORM_1, demo_dataset, demo_scene
+import vsg_sim.envs
 from vsg_sim.data.scene import Dataset
+from vsg_sim.envs.change_detection import (
+    EnvConfig,
+    EpisodeError,
+    VSGChangeDetectionEnv,
+    pair_transform,
+)
+from vsg_sim.envs.rooms import TRANSFORM_1, demo_dataset, demo_scene
 
 MAX = 24
 ROOT = Path(__file__).resolve().parents[2]
@@ -93,12 +98,12 @@ def test_masked_actions_are_penalised_no_ops_that_change_nothing(dataset: Datase
 
 
 def test_registered_with_string_entry_points_once(dataset: Dataset) -> None:
-    spec = gymnasium.spec(envs.ENV_ID)
+    spec = gymnasium.spec(vsg_sim.envs.ENV_ID)
     assert spec.entry_point == "vsg_sim.rl.factory:make_env"
     assert spec.vector_entry_point == "vsg_sim.rl.factory:make_vector_env"
     assert spec.max_episode_steps == EnvConfig().max_objects
-    envs.register()  # a second registration is a no-op
-    env = gymnasium.make(envs.ENV_ID, dataset=dataset, max_objects=MAX, variability=None)
+    vsg_sim.envs.register()  # a second registration is a no-op
+    env = gymnasium.make(vsg_sim.envs.ENV_ID, dataset=dataset, max_objects=MAX, variability=None)
     obs, _ = env.reset(seed=0)
     assert env.observation_space.contains(obs)
     assert isinstance(env.unwrapped, VSGChangeDetectionEnv)
@@ -107,7 +112,7 @@ def test_registered_with_string_entry_points_once(dataset: Dataset) -> None:
 
 def test_the_env_package_never_imports_the_learning_code() -> None:
     code = (
-        "import sys, envs.change_detection, envs.vector, envs.observation; "
+        "import sys, vsg_sim.envs.change_detection, vsg_sim.envs.vector, vsg_sim.envs.observation; "
         "bad = [m for m in sys.modules if m.startswith(('vsg_sim.learning', 'torch'))]; "
         "assert not bad, bad"
     )
@@ -256,7 +261,7 @@ def test_synthetic_test_split_places_short_form_rescans_with_the_sidecar(
 ) -> None:
     # test rescans carry no transform in 3RScan.json; the generator's sidecar supplies it
     env = gymnasium.make(
-        envs.ENV_ID, dataset=synthetic_root, max_objects=96, variability=None
+        vsg_sim.envs.ENV_ID, dataset=synthetic_root, max_objects=96, variability=None
     ).unwrapped
     agree = observed = 0
     for seed in range(3):
@@ -279,7 +284,7 @@ def test_synthetic_test_split_places_short_form_rescans_with_the_sidecar(
 def test_detectable_changes_are_found_by_visiting_them(synthetic_root: Path) -> None:
     """Detectable changes are true changes, and driving to each one detects (nearly) all."""
     env = gymnasium.make(
-        envs.ENV_ID, dataset=synthetic_root, max_objects=96, variability=None
+        vsg_sim.envs.ENV_ID, dataset=synthetic_root, max_objects=96, variability=None
     ).unwrapped
     found = total = 0
     for seed in range(4):

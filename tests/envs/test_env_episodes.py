@@ -7,10 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from envs.change_detection import VSGChangeDetectionEnv
-from envs.config import EpisodeError
-from envs.rooms import demo_dataset, demo_scene
 from vsg_sim.data.scene import Dataset
+from vsg_sim.envs.change_detection import VSGChangeDetectionEnv
+from vsg_sim.envs.config import EpisodeError
+from vsg_sim.envs.rooms import demo_dataset, demo_scene
 from vsg_sim.synth import GROUND_TRUTH_FILE
 
 

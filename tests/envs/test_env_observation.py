@@ -9,11 +9,16 @@ import numpy as np
 import pytest
 from gymnasium import spaces
 
-from envs.change_detection import EnvConfig, EpisodeError, VSGChangeDetectionEnv
-from envs.config import UNREACHABLE_DISTANCE
-from envs.observation import NUM_GROUPS, ClassTables, flat_feature_names, flat_object_features
 from vsg_sim.data.scene import Dataset, Scan
 from vsg_sim.data.taxonomy import default_taxonomy
+from vsg_sim.envs.change_detection import EnvConfig, EpisodeError, VSGChangeDetectionEnv
+from vsg_sim.envs.config import UNREACHABLE_DISTANCE
+from vsg_sim.envs.observation import (
+    NUM_GROUPS,
+    ClassTables,
+    flat_feature_names,
+    flat_object_features,
+)
 
 MAX = 24
 

@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from envs.navigation import GridPlanner, NavConfig, build_grid, find_viewpoint
-from envs.robot import Base, RobotConfig
-from envs.sensing import RayCaster
-from envs.world import RoomBounds, WorldConfig, build_world, place_objects
 from tests.envs.env_helpers import objects
+from vsg_sim.envs.navigation import GridPlanner, NavConfig, build_grid, find_viewpoint
+from vsg_sim.envs.robot import Base, RobotConfig
+from vsg_sim.envs.sensing import RayCaster
+from vsg_sim.envs.world import RoomBounds, WorldConfig, build_world, place_objects
 
 CFG, RC, NAV = WorldConfig(), RobotConfig(), NavConfig()
 

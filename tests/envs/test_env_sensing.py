@@ -5,13 +5,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from envs.robot import RobotConfig
-from envs.rooms import TRANSFORM_1, TRANSFORM_2
-from envs.sensing import ChangeSensor, RayCaster, SensorConfig
-from envs.world import RoomBounds, WorldConfig, build_world, place_objects, transform_objects
 from tests.envs.env_helpers import objects
 from vsg_sim.data.labels import pair_labels
 from vsg_sim.data.scene import ObjectSet, Scene
+from vsg_sim.envs.robot import RobotConfig
+from vsg_sim.envs.rooms import TRANSFORM_1, TRANSFORM_2
+from vsg_sim.envs.sensing import ChangeSensor, RayCaster, SensorConfig
+from vsg_sim.envs.world import (
+    RoomBounds,
+    WorldConfig,
+    build_world,
+    place_objects,
+    transform_objects,
+)
 
 CFG, RC = WorldConfig(), RobotConfig()
 BOUNDS = RoomBounds(np.array([0.0, 0.0]), np.array([8.0, 4.0]), 0.0, 2.5)

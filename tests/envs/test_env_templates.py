@@ -6,8 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from envs.robot import RobotConfig
-from envs.templates import (
+from tests.envs.env_helpers import objects
+from vsg_sim.envs.robot import RobotConfig
+from vsg_sim.envs.templates import (
     TEMPLATE_CLASSES,
     TEMPLATE_KINDS,
     box_probes,
@@ -15,8 +16,7 @@ from envs.templates import (
     class_rgba,
     template_kind,
 )
-from envs.world import RoomBounds, WorldConfig, build_world, place_objects
-from tests.envs.env_helpers import objects
+from vsg_sim.envs.world import RoomBounds, WorldConfig, build_world, place_objects
 
 STATES = (
     frozenset(),

@@ -6,9 +6,9 @@ import gymnasium
 import numpy as np
 import pytest
 
-import envs
-from envs.vector import MaskedVectorEnv
+import vsg_sim.envs
 from vsg_sim.data.scene import Dataset
+from vsg_sim.envs.vector import MaskedVectorEnv
 
 MAX = 24
 
@@ -51,7 +51,7 @@ def test_make_vec_default_exposes_action_masks_and_autoresets(
     import torch  # noqa: F401
 
     venv = gymnasium.make_vec(
-        envs.ENV_ID,
+        vsg_sim.envs.ENV_ID,
         2,
         vector_mode=mode,
         dataset=dataset,
@@ -71,12 +71,16 @@ def test_make_vec_default_exposes_action_masks_and_autoresets(
 
 def test_sb3_contrib_sees_masks_on_make_vec(dataset: Dataset) -> None:
     utils = pytest.importorskip("sb3_contrib.common.maskable.utils")
-    venv = gymnasium.make_vec(envs.ENV_ID, 2, dataset=dataset, max_objects=MAX, variability=None)
+    venv = gymnasium.make_vec(
+        vsg_sim.envs.ENV_ID, 2, dataset=dataset, max_objects=MAX, variability=None
+    )
     try:
         venv.reset(seed=0)
         assert utils.is_masking_supported(venv)
         assert utils.get_action_masks(venv).shape == (2, MAX)
-        single = gymnasium.make(envs.ENV_ID, dataset=dataset, max_objects=MAX, variability=None)
+        single = gymnasium.make(
+            vsg_sim.envs.ENV_ID, dataset=dataset, max_objects=MAX, variability=None
+        )
         single.reset(seed=0)
         assert utils.is_masking_supported(single)  # through make's wrappers
         assert utils.get_action_masks(single).shape == (MAX,)
@@ -86,7 +90,7 @@ def test_sb3_contrib_sees_masks_on_make_vec(dataset: Dataset) -> None:
 
 def test_plain_sync_vector_mode_batches_the_info_masks(dataset: Dataset) -> None:
     venv = gymnasium.make_vec(
-        envs.ENV_ID,
+        vsg_sim.envs.ENV_ID,
         2,
         vectorization_mode="sync",
         dataset=dataset,

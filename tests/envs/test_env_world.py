@@ -9,9 +9,11 @@ import numpy as np
 import pytest
 import trimesh
 
-from envs.robot import RobotConfig
-from envs.rooms import TRANSFORM_1
-from envs.world import (
+from tests.envs.env_helpers import objects
+from vsg_sim.data.scene import Scene
+from vsg_sim.envs.robot import RobotConfig
+from vsg_sim.envs.rooms import TRANSFORM_1
+from vsg_sim.envs.world import (
     EXCLUDED_LABELS,
     RoomBounds,
     WorldConfig,
@@ -20,8 +22,6 @@ from envs.world import (
     place_objects,
     transform_objects,
 )
-from tests.envs.env_helpers import objects
-from vsg_sim.data.scene import Scene
 
 
 def _world(scene: Scene, templates: bool = True):
@@ -135,7 +135,7 @@ def test_world_config_rejects_bad_values() -> None:
 
 
 def test_backdrop_mesh_is_rendered_but_never_sensed_or_collided(scene: Scene, tmp_path) -> None:
-    from envs.world import GROUP_BACKDROP, SENSOR_GEOMGROUP, load_backdrop
+    from vsg_sim.envs.world import GROUP_BACKDROP, SENSOR_GEOMGROUP, load_backdrop
 
     assert load_backdrop(tmp_path) is None
     wall = trimesh.creation.box(extents=[0.2, 6.0, 2.0])

@@ -12,10 +12,10 @@ import pytest
 
 from vsg_sim.data.reader import load_dataset
 from vsg_sim.data.taxonomy import default_taxonomy
-from vsg_sim.engine import ExecutorConfig
 from vsg_sim.learning.evaluation import load_truth
 from vsg_sim.learning.experiments import Plan, run_experiments
 from vsg_sim.learning.experiments.tasks import RayRunExecutor, make_run_executor
+from vsg_sim.runtime import ExecutorConfig
 
 
 def _tables_without_times(results: dict) -> dict:

@@ -9,8 +9,15 @@ from typing import Any
 from packaging.requirements import Requirement
 
 REPO = Path(__file__).resolve().parents[2]
-#: The top-level import packages the wheel ships.
-TOP_LEVEL_PACKAGES = ("vsg_sim", "envs", "planners")
+#: The one top-level import package the wheel ships (``envs`` and ``planners`` are names of
+#: other distributions on the package index: they ship inside it).
+TOP_LEVEL_PACKAGES = ("vsg_sim",)
+#: Repository folders shipped as subpackages of vsg_sim (symlinked into vsg_sim/ in the checkout).
+MAPPED_FOLDERS = {
+    "vsg_sim.assets": "assets",
+    "vsg_sim.envs": "envs",
+    "vsg_sim.planners": "planners",
+}
 
 
 def pyproject() -> dict[str, Any]:
@@ -22,9 +29,11 @@ def pyproject() -> dict[str, Any]:
 def packages_on_disk() -> set[str]:
     """Dotted names of every regular package (a folder with ``__init__.py``) of the project."""
     found = set()
-    for top in TOP_LEVEL_PACKAGES:
-        for init in (REPO / top).rglob("__init__.py"):
-            found.add(".".join(init.parent.relative_to(REPO).parts))
+    for init in (REPO / "vsg_sim").rglob("__init__.py"):  # rglob does not enter the symlinks
+        found.add(".".join(init.parent.relative_to(REPO).parts))
+    for package, folder in MAPPED_FOLDERS.items():
+        for init in (REPO / folder).rglob("__init__.py"):
+            found.add(".".join((package, *init.parent.relative_to(REPO / folder).parts)))
     return found
 
 

@@ -9,8 +9,8 @@ from packaging.requirements import Requirement
 from packaging.version import Version
 
 from tests.packaging.project import (
+    MAPPED_FOLDERS,
     REPO,
-    TOP_LEVEL_PACKAGES,
     lower_bound,
     lowest_constraints,
     packages_on_disk,
@@ -28,15 +28,39 @@ def test_every_package_on_disk_is_listed() -> None:
 
 def test_assets_are_the_package_data_of_vsg_sim_assets() -> None:
     setuptools = pyproject()["tool"]["setuptools"]
-    assert setuptools["package-dir"] == {"vsg_sim.assets": "assets"}
     assert setuptools["package-data"]["vsg_sim.assets"] == ["**/*"]
     assert (REPO / "assets" / "taxonomy" / "classes.tsv").is_file()
 
 
-@pytest.mark.parametrize("package", TOP_LEVEL_PACKAGES)
-def test_every_package_is_typed(package: str) -> None:
-    assert (REPO / package / "py.typed").is_file()
-    assert pyproject()["tool"]["setuptools"]["package-data"][package] == ["py.typed"]
+def test_envs_and_planners_ship_inside_vsg_sim() -> None:
+    """The fixed top-level folders are mapped into vsg_sim for the wheel and symlinked into it
+    for the checkout, so one import name works in both."""
+    assert pyproject()["tool"]["setuptools"]["package-dir"] == MAPPED_FOLDERS
+    for package, folder in MAPPED_FOLDERS.items():
+        if folder == "assets":
+            continue
+        link = REPO / "vsg_sim" / package.split(".")[1]
+        assert link.is_symlink() and link.resolve() == (REPO / folder).resolve(), link
+    assert "envs" not in pyproject()["tool"]["setuptools"]["packages"]
+
+
+def test_the_package_is_typed() -> None:
+    assert (REPO / "vsg_sim" / "py.typed").is_file()
+    assert pyproject()["tool"]["setuptools"]["package-data"]["vsg_sim"] == ["py.typed"]
+
+
+def test_no_module_imports_the_top_level_folders_by_their_own_name() -> None:
+    """``import envs`` / ``import planners`` would load a second copy of the modules (and, from
+    a wheel, fail): everything imports ``vsg_sim.envs`` and ``vsg_sim.planners``."""
+    import re
+
+    pattern = re.compile(r"^\s*(from|import)\s+(envs|planners)\b", re.MULTILINE)
+    offenders = []
+    for folder in ("vsg_sim", "envs", "planners", "tests", "benchmarks"):
+        for path in (REPO / folder).rglob("*.py"):
+            if pattern.search(path.read_text(encoding="utf-8")):
+                offenders.append(str(path.relative_to(REPO)))
+    assert not offenders, offenders
 
 
 def test_licence_is_the_declared_mit() -> None:

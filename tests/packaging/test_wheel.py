@@ -96,8 +96,10 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Installed:
 def test_wheel_holds_the_packages_the_assets_and_the_licence(installed: Installed) -> None:
     names = set(zipfile.ZipFile(installed.wheel).namelist())
     tops = {n.split("/")[0] for n in names if not n.split("/")[0].endswith(".dist-info")}
-    assert tops == set(TOP_LEVEL_PACKAGES)  # no tests/, benchmarks/ or stray top-level assets/
-    assert {f"{p}/py.typed" for p in TOP_LEVEL_PACKAGES} <= names
+    # vsg_sim only: no tests/, benchmarks/, top-level envs/ or planners/ (taken names on PyPI)
+    assert tops == set(TOP_LEVEL_PACKAGES) == {"vsg_sim"}
+    assert "vsg_sim/py.typed" in names
+    assert {"vsg_sim/envs/change_detection.py", "vsg_sim/planners/tsp.py"} <= names
     shipped = {
         "vsg_sim/assets/" + p.relative_to(REPO / "assets").as_posix()
         for p in (REPO / "assets").rglob("*")
@@ -111,14 +113,14 @@ def test_installed_packages_and_assets_are_imported(installed: Installed) -> Non
     script = textwrap.dedent(
         """
         import importlib.resources, json
-        import envs, planners, vsg_sim
+        import vsg_sim, vsg_sim.envs, vsg_sim.planners
         from vsg_sim.data import ASSETS_DIR, default_taxonomy
         from vsg_sim.learning.prediction import DEFAULT_CHECKPOINT
         print(json.dumps({
             "vsg_sim": vsg_sim.__file__, "assets": str(ASSETS_DIR),
             "checkpoint": str(DEFAULT_CHECKPOINT), "classes": default_taxonomy().num_classes,
-            "typed": [importlib.resources.files(p).joinpath("py.typed").is_file()
-                      for p in ("vsg_sim", "envs", "planners")],
+            "typed": importlib.resources.files("vsg_sim").joinpath("py.typed").is_file(),
+            "envs": vsg_sim.envs.__file__, "planners": vsg_sim.planners.__file__,
         }))
         """
     )
@@ -127,7 +129,9 @@ def test_installed_packages_and_assets_are_imported(installed: Installed) -> Non
     assert package.is_relative_to(installed.python.parents[1])  # site-packages, not the checkout
     assert Path(doc["assets"]) == package / "assets"
     assert Path(doc["checkpoint"]).is_file() and Path(doc["checkpoint"]).is_relative_to(package)
-    assert doc["classes"] == 247 and doc["typed"] == [True, True, True]
+    assert doc["classes"] == 247 and doc["typed"] is True
+    assert Path(doc["envs"]).parent == package / "envs"
+    assert Path(doc["planners"]).parent == package / "planners"
 
 
 def test_data_commands_env_step_prediction_and_benchmark(installed: Installed) -> None:

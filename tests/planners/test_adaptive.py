@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planners import Observation, PlanningProblem, make_planner, simulate_on_matrix
-from planners.adaptive import DEFAULT_ACTIVITY_GRID, AdaptivePlanner, fit_activity_prior
-from planners.synthetic import random_problem
-from planners.tsp import TspConfig
+from vsg_sim.planners import Observation, PlanningProblem, make_planner, simulate_on_matrix
+from vsg_sim.planners.adaptive import DEFAULT_ACTIVITY_GRID, AdaptivePlanner, fit_activity_prior
+from vsg_sim.planners.synthetic import random_problem
+from vsg_sim.planners.tsp import TspConfig
 
 FAST = TspConfig(deterministic=True, ils_iterations=5)
 

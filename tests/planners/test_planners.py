@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planners import (
+from vsg_sim.planners import (
     GroundTruth,
     Observation,
     PlanningProblem,
@@ -15,9 +15,9 @@ from planners import (
     make_planner,
     simulate_on_matrix,
 )
-from planners.expected import expected_distance
-from planners.synthetic import random_problem
-from planners.tsp import TspConfig
+from vsg_sim.planners.expected import expected_distance
+from vsg_sim.planners.synthetic import random_problem
+from vsg_sim.planners.tsp import TspConfig
 
 FAST = TspConfig(deterministic=True, solution_limit=10)
 CLASS_RATES = np.full((20, 3), 0.1)

@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
-from planners.tsp import (
+from vsg_sim.planners.tsp import (
     COST_SCALE,
     TspConfig,
     improve_path,

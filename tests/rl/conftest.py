@@ -8,8 +8,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported anywhere
 
 import pytest
 
-from envs.rooms import demo_dataset
 from vsg_sim.data.scene import Dataset
+from vsg_sim.envs.rooms import demo_dataset
 
 
 @pytest.fixture(scope="session")

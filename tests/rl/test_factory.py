@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import envs
+import vsg_sim.envs
 from vsg_sim.data.scene import Dataset
 from vsg_sim.rl.factory import PredictedVariability, make_env
 
@@ -23,7 +23,7 @@ def test_make_gives_the_shipped_models_predictions_and_passes_both_checkers(
     sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        env = gymnasium.make(envs.ENV_ID, dataset=dataset, max_objects=MAX)
+        env = gymnasium.make(vsg_sim.envs.ENV_ID, dataset=dataset, max_objects=MAX)
         check_env(env.unwrapped, skip_render_check=True)
         sb3_checker.check_env(env.unwrapped)
     obs, _ = env.reset(seed=0)

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import torch
 
-from envs.change_detection import VSGChangeDetectionEnv
-from envs.observation import flat_feature_names
-from planners import Observation, PlanningProblem
 from vsg_sim.data.scene import Dataset, Scan
+from vsg_sim.envs.change_detection import VSGChangeDetectionEnv
+from vsg_sim.envs.observation import flat_feature_names
+from vsg_sim.planners import Observation, PlanningProblem
 from vsg_sim.rl.planner import PolicyError, PPOPlanner, RandomValidPlanner, load_policy
 from vsg_sim.rl.policy import ObjectSetNetwork
 from vsg_sim.rl.training import POLICY_FORMAT

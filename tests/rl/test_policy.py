@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from envs.observation import flat_feature_names
+from vsg_sim.envs.observation import flat_feature_names
 from vsg_sim.rl.policy import ObjectSetNetwork
 
 F = len(flat_feature_names(True))

@@ -11,7 +11,7 @@ import pytest
 from vsg_sim.data.labels import pair_labels
 from vsg_sim.data.scene import Dataset
 from vsg_sim.synth import (
-    GroundTruth,
+    GeneratorTruth,
     SynthConfig,
     SynthError,
     cached_dataset_root,
@@ -25,11 +25,11 @@ N = 40
 
 
 @pytest.fixture(scope="module")
-def sweep() -> dict[float, tuple[Dataset, GroundTruth]]:
+def sweep() -> dict[float, tuple[Dataset, GeneratorTruth]]:
     return {s: generate(SynthConfig(num_scenes=N, seed=5, context_strength=s)) for s in (0, 1, 2)}
 
 
-def _by_class(ds: Dataset, truth: GroundTruth) -> dict[str, list[np.ndarray]]:
+def _by_class(ds: Dataset, truth: GeneratorTruth) -> dict[str, list[np.ndarray]]:
     out: dict[str, list[np.ndarray]] = {}
     for p in truth:
         labels = ds.scene(p.reference_id).reference.objects.labels

@@ -19,7 +19,7 @@ from vsg_sim.data.taxonomy import default_taxonomy
 from vsg_sim.synth import (
     CONTEXT_FACTORS,
     GENERATOR_VERSION,
-    GroundTruth,
+    GeneratorTruth,
     SynthConfig,
     SynthError,
     activity_blind_probabilities,
@@ -40,12 +40,12 @@ SMALL = SynthConfig(num_scenes=20, seed=3)
 
 
 @pytest.fixture(scope="module")
-def small() -> tuple[Dataset, GroundTruth]:
+def small() -> tuple[Dataset, GeneratorTruth]:
     return generate(SMALL)
 
 
 @pytest.fixture(scope="module")
-def medium() -> tuple[Dataset, GroundTruth]:
+def medium() -> tuple[Dataset, GeneratorTruth]:
     return generate(SynthConfig(num_scenes=90, seed=11))
 
 
@@ -113,7 +113,7 @@ def test_output_does_not_depend_on_the_hash_seed(tmp_path: Path) -> None:
     assert _files(tmp_path / "1") == _files(tmp_path / "2")
 
 
-def test_written_set_reads_back(written: Path, small: tuple[Dataset, GroundTruth]) -> None:
+def test_written_set_reads_back(written: Path, small: tuple[Dataset, GeneratorTruth]) -> None:
     ds, truth = small
     loaded = load_dataset(written)
     assert [s.scene_id for s in loaded] == [s.scene_id for s in ds]
@@ -167,7 +167,7 @@ def test_every_label_and_attribute_is_in_the_taxonomy() -> None:
         assert tax.classes[tax.class_id(label)].states, label
 
 
-def test_rooms_have_structure_and_stateful_objects(small: tuple[Dataset, GroundTruth]) -> None:
+def test_rooms_have_structure_and_stateful_objects(small: tuple[Dataset, GeneratorTruth]) -> None:
     ds, _ = small
     tax = default_taxonomy()
     for scene in ds:
@@ -183,7 +183,7 @@ def test_rooms_have_structure_and_stateful_objects(small: tuple[Dataset, GroundT
         assert name in preds, name
 
 
-def test_furniture_footprints_do_not_interpenetrate(small: tuple[Dataset, GroundTruth]) -> None:
+def test_furniture_footprints_do_not_interpenetrate(small: tuple[Dataset, GeneratorTruth]) -> None:
     ds, _ = small
     tax = default_taxonomy()
     standing = tax.relationship_id("standing on")
@@ -217,7 +217,7 @@ def test_furniture_footprints_do_not_interpenetrate(small: tuple[Dataset, Ground
     assert bad <= 0.005 * checked
 
 
-def test_moves_are_clear_and_still_objects_stay(small: tuple[Dataset, GroundTruth]) -> None:
+def test_moves_are_clear_and_still_objects_stay(small: tuple[Dataset, GeneratorTruth]) -> None:
     """Listed rigid moves exceed 0.2 m in the reference frame; the rest moves < 2 cm."""
     ds, _ = small
     for scene in ds:
@@ -252,7 +252,9 @@ def test_moves_are_clear_and_still_objects_stay(small: tuple[Dataset, GroundTrut
             np.testing.assert_array_equal(labels.y, annotated.y)
 
 
-def test_rescans_have_their_own_frame_and_added_objects(small: tuple[Dataset, GroundTruth]) -> None:
+def test_rescans_have_their_own_frame_and_added_objects(
+    small: tuple[Dataset, GeneratorTruth],
+) -> None:
     ds, truth = small
     transforms = [a.transform for s in ds for a in s.annotations if a.transform is not None]
     assert all(not np.allclose(t, np.eye(4)) for t in transforms)
@@ -266,7 +268,7 @@ def test_rescans_have_their_own_frame_and_added_objects(small: tuple[Dataset, Gr
 
 
 # -- ground truth -------------------------------------------------------------------------------
-def test_ground_truth_matches_the_realised_changes(small: tuple[Dataset, GroundTruth]) -> None:
+def test_ground_truth_matches_the_realised_changes(small: tuple[Dataset, GeneratorTruth]) -> None:
     ds, truth = small
     for t in truth:
         assert ((t.probabilities >= 0) & (t.probabilities <= 1)).all()
@@ -286,7 +288,7 @@ def test_ground_truth_matches_the_realised_changes(small: tuple[Dataset, GroundT
         assert not (t.outcome & (t.probabilities == 0)).any()
 
 
-def test_ground_truth_is_calibrated_on_average(medium: tuple[Dataset, GroundTruth]) -> None:
+def test_ground_truth_is_calibrated_on_average(medium: tuple[Dataset, GeneratorTruth]) -> None:
     ds, truth = medium
     rep = calibration_report(ds, truth)["ground_truth"]
     for p, y, n in zip(rep["mean_probability"], rep["realised_rate"], rep["count"], strict=True):
@@ -294,7 +296,9 @@ def test_ground_truth_is_calibrated_on_average(medium: tuple[Dataset, GroundTrut
         assert abs(p - y) < 4 * se + 0.005, (p, y, n)
 
 
-def test_context_changes_probabilities_within_a_class(medium: tuple[Dataset, GroundTruth]) -> None:
+def test_context_changes_probabilities_within_a_class(
+    medium: tuple[Dataset, GeneratorTruth],
+) -> None:
     """Same class, different context: objects on tables/desks move more than inside cabinets."""
     ds, truth = medium
     tax = default_taxonomy()
@@ -325,7 +329,7 @@ def test_context_changes_probabilities_within_a_class(medium: tuple[Dataset, Gro
     assert np.std(chair_p) > 0.05  # a class prior cannot express this spread
 
 
-def test_medium_set_is_roughly_calibrated(medium: tuple[Dataset, GroundTruth]) -> None:
+def test_medium_set_is_roughly_calibrated(medium: tuple[Dataset, GeneratorTruth]) -> None:
     rep = calibration_report(*medium)
     assert 0.06 < rep["moved_rate"] < 0.14
     assert 0.008 < rep["removed_rate"] < 0.04
@@ -352,7 +356,7 @@ def test_default_set_matches_real_3rscan() -> None:
 
 
 def test_activity_blind_probabilities_replay_the_same_objects(
-    small: tuple[Dataset, GroundTruth],
+    small: tuple[Dataset, GeneratorTruth],
 ) -> None:
     _, truth = small
     blind = activity_blind_probabilities(SMALL)
@@ -369,7 +373,7 @@ def test_activity_blind_probabilities_replay_the_same_objects(
     assert moved > 0.1  # the scene activity really is taken out
 
 
-def test_activity_blind_factor_switches(small: tuple[Dataset, GroundTruth]) -> None:
+def test_activity_blind_factor_switches(small: tuple[Dataset, GeneratorTruth]) -> None:
     base = activity_blind_probabilities(SMALL)
     # the revert factor only acts on state changes
     no_revert = activity_blind_probabilities(SMALL, without=["revert"])

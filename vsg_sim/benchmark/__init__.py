@@ -6,8 +6,8 @@ support which n (:mod:`~vsg_sim.benchmark.jobs`), the episode loop
 :func:`run_benchmark` (:mod:`~vsg_sim.benchmark.runner`). The figures with bootstrap intervals
 (:mod:`~vsg_sim.benchmark.metrics`, :mod:`~vsg_sim.benchmark.summary`), the report
 (:mod:`~vsg_sim.benchmark.report`: Markdown, CSV, the plot), the Rerun recording
-(:mod:`~vsg_sim.benchmark.record`, :mod:`~vsg_sim.benchmark.recording`) and its headless
-review (:mod:`~vsg_sim.benchmark.review`).
+(:mod:`~vsg_sim.benchmark.report`, :mod:`~vsg_sim.recording.writer`) and its headless
+review (:mod:`~vsg_sim.recording.review`).
 
 >>> from vsg_sim.benchmark import BenchmarkConfig, run_benchmark
 >>> doc = run_benchmark(BenchmarkConfig(max_pairs=8, n_values=(1, 2, 3), out="runs/quick"))
@@ -26,7 +26,7 @@ from vsg_sim.benchmark.config import (
 )
 from vsg_sim.benchmark.episodes import WorkerContext, run_pair
 from vsg_sim.benchmark.executor import Executor, LocalExecutor, WorkerSpec
-from vsg_sim.benchmark.report import format_summary
+from vsg_sim.benchmark.report import format_benchmark_summary
 from vsg_sim.benchmark.runner import run_benchmark
 from vsg_sim.benchmark.summary import summarise
 
@@ -42,7 +42,7 @@ __all__ = [
     "PairJob",
     "WorkerContext",
     "WorkerSpec",
-    "format_summary",
+    "format_benchmark_summary",
     "run_benchmark",
     "run_pair",
     "summarise",

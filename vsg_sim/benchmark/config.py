@@ -30,7 +30,7 @@ DEFAULT_PLANNERS = (
 #: Planners fed DeltaVSG's predictions.
 MODEL_PLANNERS = frozenset({"vsg", "expected_distance", "adaptive", "adaptive_activity", "ppo"})
 #: Planners defined outside ``planners/`` (they need the learning stack): name -> the module
-#: whose import registers them (``planners.register_planner``). The benchmark's one hook.
+#: whose import registers them (``vsg_sim.planners.register_planner``). The benchmark's one hook.
 EXTERNAL_PLANNERS = {"ppo": "vsg_sim.rl.planner"}
 #: Planners that read ground truth (marked ``*`` in every table and figure).
 GROUND_TRUTH_PLANNERS = frozenset({"oracle", "vsg_true_prob", "expected_distance_true_prob"})
@@ -60,7 +60,7 @@ class BenchmarkConfig:
     Attributes:
         data: 3RScan-format data set root (``None``: the embedded synthetic data set).
         split: the split whose reference -> rescan pairs are the trials.
-        planners: registry names (``planners.available_planners()``).
+        planners: registry names (``vsg_sim.planners.available_planners()``).
         n_values: numbers of changes to find.
         seed: the one seed: start poses, planners' generators, bootstrap.
         workers: parallel processes (each holds its own env and model).
@@ -85,7 +85,7 @@ class BenchmarkConfig:
     protocol: Protocol = PROTOCOLS["default"]
 
     def __post_init__(self) -> None:
-        from planners import available_planners
+        from vsg_sim.planners import available_planners
 
         load_external_planners(self.planners)
         known = tuple(sorted(set(available_planners()) | set(EXTERNAL_PLANNERS)))

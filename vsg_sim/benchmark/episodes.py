@@ -35,7 +35,7 @@ from vsg_sim.benchmark.protocol import (
 from vsg_sim.data.labels import pair_labels
 
 if TYPE_CHECKING:
-    from planners import PlanningProblem
+    from vsg_sim.planners import PlanningProblem
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -82,8 +82,8 @@ class WorkerContext:
         class_rates: np.ndarray,
         activity_weights: np.ndarray | None = None,
     ) -> None:
-        import envs  # noqa: F401  (registers the env)
-        from envs.change_detection import VSGChangeDetectionEnv
+        import vsg_sim.envs  # noqa: F401  (registers the env)
+        from vsg_sim.envs.change_detection import VSGChangeDetectionEnv
         from vsg_sim.learning.prediction import DEFAULT_CHECKPOINT, Predictor
         from vsg_sim.synth import GROUND_TRUTH_FILE, load_ground_truth
 
@@ -164,7 +164,7 @@ class PairData:
 
 
 def _pair_data(context: WorkerContext, job: PairJob) -> PairData:
-    from envs.change_detection import pair_transform
+    from vsg_sim.envs.change_detection import pair_transform
 
     env = context.env
     scene = env.scene
@@ -224,7 +224,7 @@ def env_planning_problem(
     seed: int,
     supports: NDArray[np.int64] | None = None,
 ) -> PlanningProblem:
-    """The :class:`~planners.PlanningProblem` of the env's current episode.
+    """The :class:`~vsg_sim.planners.PlanningProblem` of the env's current episode.
 
     Args:
         env: a reset ``VSGChangeDetectionEnv`` (its objects, in action order, and prior scan).
@@ -232,7 +232,7 @@ def env_planning_problem(
         change_probs: (N, 3) the planner's change probabilities, or None.
         supports: (N,) support indices (see ``PlanningProblem``), or None.
     """
-    from planners import PlanningProblem
+    from vsg_sim.planners import PlanningProblem
 
     ids = env.object_ids
     prior = env.prior_scan.objects
@@ -261,8 +261,8 @@ def run_episode(
     and senses, or the labels are read), charges the leg, and tells the planner whether the
     inspection found a change that counts (for every object sensed), until n were found.
     """
-    from planners import GroundTruth, Observation, make_planner
-    from planners.tsp import TspConfig
+    from vsg_sim.planners import GroundTruth, Observation, make_planner
+    from vsg_sim.planners.tsp import TspConfig
 
     t0 = time.perf_counter()
     env = context.env

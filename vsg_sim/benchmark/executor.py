@@ -8,12 +8,12 @@ outcome carries the worker's host, pid and peak RSS (measured in the worker).
 
 * :class:`LocalExecutor` (the default) runs in this process with one worker, else in a pool of
   spawned processes (spawn: MuJoCo and torch do not survive a fork reliably) that die with
-  this process (:func:`~vsg_sim.engine.workers.init_worker_process`) and are terminated, not
+  this process (:func:`~vsg_sim.runtime.workers.init_worker_process`) and are terminated, not
   waited for, when the run stops early (a signal, an error).
 * :class:`~vsg_sim.benchmark.ray_executor.RayExecutor`: one Ray task per pair, on a local Ray
   instance or a cluster.
 
-:func:`make_executor` builds either from an :class:`~vsg_sim.engine.ExecutorConfig`.
+:func:`make_executor` builds either from an :class:`~vsg_sim.runtime.ExecutorConfig`.
 
 Closing the iterator (``contextlib.closing``, or leaving a ``for`` loop by an exception that
 the caller turns into ``close()``) stops every worker.
@@ -34,7 +34,7 @@ import numpy as np
 
 from vsg_sim.benchmark.config import BenchmarkConfig, BenchmarkError, EpisodeResult, PairJob
 from vsg_sim.benchmark.episodes import WorkerContext, run_pair
-from vsg_sim.engine import (
+from vsg_sim.runtime import (
     ExecutorConfig,
     WorkerInfo,
     init_worker_process,

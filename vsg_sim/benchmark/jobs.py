@@ -52,7 +52,7 @@ def plan_jobs(
 
 def detectable_change_counter(root: str, config: BenchmarkConfig) -> ChangeCounter:
     """A counter of findable changes that count, backed by one probe env on the split."""
-    from envs.change_detection import EpisodeError, VSGChangeDetectionEnv
+    from vsg_sim.envs.change_detection import EpisodeError, VSGChangeDetectionEnv
 
     protocol = config.protocol
     probe = VSGChangeDetectionEnv(root, split=config.split, max_objects=256, cache_size=0)

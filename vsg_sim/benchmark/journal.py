@@ -30,7 +30,7 @@ from vsg_sim.benchmark.config import (
     PairJob,
 )
 from vsg_sim.data.fileio import OutputError, fsync_dir
-from vsg_sim.engine import WorkerInfo
+from vsg_sim.runtime import WorkerInfo
 
 JOURNAL_KIND = "vsg_sim.benchmark.journal"
 JOURNAL_VERSION = 1

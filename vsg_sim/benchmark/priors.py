@@ -3,7 +3,7 @@
 * :func:`class_change_rates`: per-class change frequencies (the ``class_prior`` planner);
 * :func:`training_activity_prior`: how far the true outcomes of training pairs lie from the
   model's predictions, as weights over a grid of logit offsets (the ``adaptive_activity``
-  planner's prior of a scene's activity, :func:`planners.adaptive.fit_activity_prior`).
+  planner's prior of a scene's activity, :func:`vsg_sim.planners.adaptive.fit_activity_prior`).
 """
 
 from __future__ import annotations
@@ -59,13 +59,13 @@ def training_activity_prior(
     taxonomy: Taxonomy,
     labels: LabelConfig | None = None,
 ) -> NDArray[np.float64]:
-    """(K,) weights of :data:`planners.adaptive.DEFAULT_ACTIVITY_GRID`, fitted by EM on the
+    """(K,) weights of :data:`vsg_sim.planners.adaptive.DEFAULT_ACTIVITY_GRID`, fitted by EM on the
     training split's reference -> rescan pairs: the model's change probabilities of the
     inspectable objects (kinds that count) against their labels."""
     import torch
 
-    from planners import combine_change_probabilities
-    from planners.adaptive import fit_activity_prior
+    from vsg_sim.planners import combine_change_probabilities
+    from vsg_sim.planners.adaptive import fit_activity_prior
 
     labels = labels or LabelConfig()
     predicted, outcomes = [], []

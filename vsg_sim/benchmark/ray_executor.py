@@ -4,7 +4,7 @@ Every Ray worker process builds its :class:`~vsg_sim.benchmark.episodes.WorkerCo
 (the first pair it gets) and keeps it for the pairs that follow; the spec travels once through
 the object store. Tasks run :func:`~vsg_sim.benchmark.executor.run_job`, the same code as the
 local executor, so the same seed gives the same episodes. Retries, the bound on tasks in
-flight and cancellation on a stop are :mod:`vsg_sim.engine.ray_tasks`'s. Without ``address``
+flight and cancellation on a stop are :mod:`vsg_sim.runtime.ray_tasks`'s. Without ``address``
 a local Ray instance with ``workers`` CPUs is started for the run (and shut down after it);
 with one, every node needs this package installed (``pip install 'vsg-sim[ray]'``) and the
 data set at the same path.
@@ -19,7 +19,7 @@ from typing import Any
 from vsg_sim.benchmark.config import PairJob
 from vsg_sim.benchmark.episodes import WorkerContext
 from vsg_sim.benchmark.executor import PairOutcome, WorkerSpec, run_job
-from vsg_sim.engine.ray_tasks import RaySession, map_tasks, ray_session, remote, require_ray
+from vsg_sim.runtime.ray_tasks import RaySession, map_tasks, ray_session, remote, require_ray
 
 #: Per Ray worker process: the context of the run it last served (key -> context).
 _CONTEXTS: dict[str, WorkerContext] = {}

@@ -13,7 +13,7 @@ The run is restartable: every finished pair is appended to a journal
 (:mod:`~vsg_sim.benchmark.journal`) in ``config.out/.benchmark-run/`` before the next one is
 counted; ``resume=True`` runs only the pairs missing from it, and the figures come from the
 journalled records either way, so they equal an uninterrupted run's. SIGINT / SIGTERM stop
-the workers and raise :class:`~vsg_sim.engine.RunInterrupted` with what was kept. The outputs
+the workers and raise :class:`~vsg_sim.runtime.RunInterrupted` with what was kept. The outputs
 appear as one set (:mod:`~vsg_sim.benchmark.run_folder`: staged, then renamed into place
 under a ``manifest.json``), never mixed with an earlier run's.
 
@@ -72,7 +72,7 @@ from vsg_sim.benchmark.summary import summarise
 from vsg_sim.data.fileio import check_writable_dir
 from vsg_sim.data.labels import LabelConfig
 from vsg_sim.data.scene import Dataset
-from vsg_sim.engine import RunInterrupted, SignalGuard, summarise_workers
+from vsg_sim.runtime import RunInterrupted, SignalGuard, summarise_workers
 
 
 def _check_inputs(config: BenchmarkConfig) -> tuple[str, Dataset, Any]:
@@ -117,7 +117,7 @@ def run_benchmark(
         config: the run.
         progress: show a progress bar over pairs.
         executor: where jobs run: an :class:`~vsg_sim.benchmark.executor.Executor`, or an
-            :class:`~vsg_sim.engine.ExecutorConfig` (default: the local executor
+            :class:`~vsg_sim.runtime.ExecutorConfig` (default: the local executor
             with ``config.workers`` processes).
         resume: continue the run journalled in ``config.out`` (interrupted or finished; its
             options must be the same): only the pairs missing from the journal run.

@@ -19,14 +19,14 @@ from vsg_sim.benchmark import (
     QUICK_PAIRS,
     BenchmarkConfig,
     BenchmarkError,
-    format_summary,
+    format_benchmark_summary,
     run_benchmark,
 )
 from vsg_sim.benchmark.protocol import CHARGES, METRICS, PROTOCOLS, SENSINGS, Protocol
 from vsg_sim.cli.common import run_command
 from vsg_sim.cli.executors import add_executor_arguments, executor_config_from_args
 from vsg_sim.data.scene import SPLITS
-from vsg_sim.engine import RunInterrupted
+from vsg_sim.runtime import RunInterrupted
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -175,7 +175,7 @@ def _run_cli(args: argparse.Namespace) -> int:
     except RunInterrupted as exc:
         print(f"\n{exc}", file=sys.stderr)
         return exc.exit_code
-    print(format_summary(doc["summary"], config))
+    print(format_benchmark_summary(doc["summary"], config))
     run = doc["summary"].get("run", {})
     if run.get("workers"):
         rss = ", ".join(f"{w['peak_rss_mb']:.0f}" for w in run["workers"])

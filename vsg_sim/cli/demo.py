@@ -20,13 +20,13 @@ from vsg_sim.benchmark import (
     QUICK_N,
     QUICK_PAIRS,
     BenchmarkConfig,
-    format_summary,
+    format_benchmark_summary,
     run_benchmark,
 )
 from vsg_sim.cli.common import EXPECTED_ERRORS
 from vsg_sim.data.reader import load_dataset
 from vsg_sim.data.statistics import dataset_statistics, format_statistics
-from vsg_sim.engine import RunInterrupted
+from vsg_sim.runtime import RunInterrupted
 
 DEMO_OUT = Path("runs/demo")
 
@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     except EXPECTED_ERRORS as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    print(format_summary(doc["summary"], config))
+    print(format_benchmark_summary(doc["summary"], config))
     print(
         f"\nresults in {config.out}/: summary.md, distance_to_n.png, benchmark.rrd, results.json,"
         " episodes.csv"

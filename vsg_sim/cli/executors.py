@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from vsg_sim.engine import EXECUTORS, ExecutorConfig
+from vsg_sim.runtime import EXECUTORS, ExecutorConfig
 
 
 def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,5 +23,5 @@ def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def executor_config_from_args(args: argparse.Namespace) -> ExecutorConfig:
-    """The :class:`~vsg_sim.engine.ExecutorConfig` of ``--executor``, ``--workers``, ``--address``."""
+    """The :class:`~vsg_sim.runtime.ExecutorConfig` of ``--executor``, ``--workers``, ``--address``."""
     return ExecutorConfig(kind=args.executor, workers=args.workers, address=args.address)

@@ -22,11 +22,11 @@ from typing import TYPE_CHECKING
 from vsg_sim.cli.common import run_command
 
 if TYPE_CHECKING:
-    from vsg_sim.benchmark.recording_reader import RecordingSummary
+    from vsg_sim.recording.reader import RecordingSummary
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from vsg_sim.benchmark.web_viewer import DEFAULT_GRPC_PORT, DEFAULT_WEB_PORT
+    from vsg_sim.recording.web import DEFAULT_GRPC_PORT, DEFAULT_WEB_PORT
 
     parser = argparse.ArgumentParser(
         prog="python -m vsg_sim.review", description=__doc__.split("\n")[0]
@@ -69,8 +69,8 @@ def _as_json(summary: RecordingSummary) -> str:
 
 
 def review(args: argparse.Namespace) -> int:
-    from vsg_sim.benchmark.recording_reader import read_recording
-    from vsg_sim.benchmark.review import format_summary, plot_summary
+    from vsg_sim.recording.reader import read_recording
+    from vsg_sim.recording.review import format_recording_summary, plot_summary
 
     for flag, port in (("--port", args.port), ("--grpc-port", args.grpc_port)):
         if not 0 <= port <= 65535:
@@ -81,7 +81,7 @@ def review(args: argparse.Namespace) -> int:
     if args.json:
         print(_as_json(summary))
     else:
-        print(format_summary(summary))
+        print(format_recording_summary(summary))
         if args.png is not None:
             print(f"plot written to {args.png}")
     if args.web:
@@ -92,12 +92,12 @@ def review(args: argparse.Namespace) -> int:
 def serve(recording: Path, web_port: int, grpc_port: int) -> int:
     """Serve ``recording`` until Ctrl-C (or the server stops); 0 on Ctrl-C, 143 on SIGTERM.
 
-    The stop handlers are installed explicitly (:class:`~vsg_sim.engine.SignalGuard`): a
+    The stop handlers are installed explicitly (:class:`~vsg_sim.runtime.SignalGuard`): a
     background job inherits SIGINT ignored, and Python would then install no Ctrl-C handler.
     Either way the server is stopped before the command returns.
     """
-    from vsg_sim.benchmark.web_viewer import ViewerError, serve_web_viewer
-    from vsg_sim.engine import RunInterrupted, SignalGuard
+    from vsg_sim.recording.web import ViewerError, serve_web_viewer
+    from vsg_sim.runtime import RunInterrupted, SignalGuard
 
     try:
         with (
@@ -124,8 +124,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     # The Rust side of rerun logs a WARN line for a truncated file, which this command reports
     # as its own one-line error; set before rerun is first imported (all imports here are lazy).
     os.environ.setdefault("RUST_LOG", "error")
-    from vsg_sim.benchmark.recording import RecordingError
-    from vsg_sim.benchmark.web_viewer import ViewerError
+    from vsg_sim.recording.web import ViewerError
+    from vsg_sim.recording.writer import RecordingError
 
     args = build_parser().parse_args(argv)
     try:

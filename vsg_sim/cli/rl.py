@@ -96,7 +96,7 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from vsg_sim.rl.evaluation import EvalConfig, evaluate_policies, format_summary
+    from vsg_sim.rl.evaluation import EvalConfig, evaluate_policies, format_policy_comparison
 
     if args.out is not None:
         check_writable_dir(args.out)
@@ -110,7 +110,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         dataset=args.dataset,
     )
     result = evaluate_policies(config, progress=not args.no_progress)
-    table = format_summary(result)
+    table = format_policy_comparison(result)
     print(
         f"{config.episodes} episodes, n={config.n}, {config.split} split, seeds from "
         f"{config.seed}\n{table}"

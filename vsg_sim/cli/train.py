@@ -9,7 +9,7 @@ Example (the shipped default model)::
 checkpoint the command writes ``<out>.splits.txt`` (``scene_id<TAB>split``) and
 ``<out>.json`` (configuration, validation metrics, timing). ``--futures K`` (synthetic data only)
 trains on K outcomes of every training reference -> rescan pair: the written one and K - 1
-drawn from the generator's change process (:mod:`vsg_sim.learning.futures`). Expected errors
+drawn from the generator's change process (:mod:`vsg_sim.learning.sampled_outcomes`). Expected errors
 print one line and exit with status 2 (``VSG_SIM_DEBUG=1`` shows the traceback).
 """
 
@@ -191,7 +191,7 @@ def run(args: argparse.Namespace) -> int:
     from vsg_sim.data.reader import load_dataset
     from vsg_sim.data.taxonomy import default_taxonomy
     from vsg_sim.learning.checkpoint import save_checkpoint
-    from vsg_sim.learning.futures import load_futures
+    from vsg_sim.learning.sampled_outcomes import load_sampled_outcomes
     from vsg_sim.learning.training import train
     from vsg_sim.synth import resolve_data_root
 
@@ -211,7 +211,7 @@ def run(args: argparse.Namespace) -> int:
     futures = None
     if config.futures > 1:
         ids = [s.scene_id for s in (*dataset.split("train"), *dataset.split("validation"))]
-        futures = load_futures(root, config.futures - 1, config.seed, scenes=ids)
+        futures = load_sampled_outcomes(root, config.futures - 1, config.seed, scenes=ids)
     result = train(
         dataset,
         taxonomy,

@@ -2,7 +2,7 @@
 
 Embedding (:mod:`~vsg_sim.learning.embedding`), DeltaVSG and the baselines
 (:mod:`~vsg_sim.learning.models`), training data (:mod:`~vsg_sim.learning.dataset`), training
-(:mod:`~vsg_sim.learning.training`), training on futures (:mod:`~vsg_sim.learning.futures`),
+(:mod:`~vsg_sim.learning.training`), training on futures (:mod:`~vsg_sim.learning.sampled_outcomes`),
 Platt calibration, checkpoints, metrics, expected metrics against the generator's true
 probabilities with paired scene bootstraps (:mod:`~vsg_sim.learning.expected`, on the batched
 AUROC of :mod:`~vsg_sim.learning.concordance`), the reference predictors of synthetic data
@@ -22,15 +22,15 @@ from vsg_sim.learning.checkpoint import (
     load_checkpoint,
     save_checkpoint,
 )
-from vsg_sim.learning.dataset import GroundTruth, Splits, TrainingError, make_splits, scene_graphs
+from vsg_sim.learning.dataset import Splits, TrainingError, TruthMapping, make_splits, scene_graphs
 from vsg_sim.learning.embedding import EmbeddingConfig, EmbeddingSpec, fit_embedding, scan_graph
 from vsg_sim.learning.evaluation import evaluate_checkpoint, load_truth
 from vsg_sim.learning.expected import ExpectedConfig, TruthRows, expected_report
-from vsg_sim.learning.futures import load_futures
 from vsg_sim.learning.inference import PredictionError, predict_graphs, predict_logits
 from vsg_sim.learning.metrics import Predictions, report
 from vsg_sim.learning.models import ChangeModel, get_model, model_names
 from vsg_sim.learning.prediction import DEFAULT_CHECKPOINT, Predictor, VariableSceneGraph
+from vsg_sim.learning.sampled_outcomes import load_sampled_outcomes
 from vsg_sim.learning.training import TrainConfig, TrainResult, train
 
 __all__ = [
@@ -41,7 +41,6 @@ __all__ = [
     "EmbeddingConfig",
     "EmbeddingSpec",
     "ExpectedConfig",
-    "GroundTruth",
     "PredictionError",
     "Predictions",
     "Predictor",
@@ -49,6 +48,7 @@ __all__ = [
     "TrainConfig",
     "TrainResult",
     "TrainingError",
+    "TruthMapping",
     "TruthRows",
     "VariableSceneGraph",
     "evaluate_checkpoint",
@@ -56,7 +56,7 @@ __all__ = [
     "fit_embedding",
     "get_model",
     "load_checkpoint",
-    "load_futures",
+    "load_sampled_outcomes",
     "load_truth",
     "make_splits",
     "model_names",

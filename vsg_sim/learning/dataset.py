@@ -18,7 +18,7 @@ from vsg_sim.data.scene import Dataset, Scan, Scene
 from vsg_sim.learning.embedding import EmbeddingSpec, scan_graph, with_labels
 
 #: True change probabilities per (reference id, rescan id): (instance ids (N,), probs (N, 3)).
-GroundTruth = Mapping[tuple[str, str], tuple[np.ndarray, np.ndarray]]
+TruthMapping = Mapping[tuple[str, str], tuple[np.ndarray, np.ndarray]]
 
 
 class TrainingError(ValueError):
@@ -85,7 +85,7 @@ def scene_graphs(
     scenes: Sequence[Scene],
     spec: EmbeddingSpec,
     label_config: LabelConfig | None = None,
-    truth: GroundTruth | None = None,
+    truth: TruthMapping | None = None,
     reference_source_only: bool = False,
 ) -> tuple[list[Data], list[PairKey]]:
     """One labelled graph per ordered scan pair of ``scenes`` (source scan as input).

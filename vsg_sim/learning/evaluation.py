@@ -22,7 +22,7 @@ from typing import Any
 from vsg_sim.data.scene import Dataset, Split
 from vsg_sim.data.taxonomy import Taxonomy
 from vsg_sim.learning.checkpoint import Checkpoint
-from vsg_sim.learning.dataset import GroundTruth, make_splits, scene_graphs
+from vsg_sim.learning.dataset import TruthMapping, make_splits, scene_graphs
 from vsg_sim.learning.expected import ExpectedConfig, TruthRows, expected_section, format_expected
 from vsg_sim.learning.inference import predict_graphs
 from vsg_sim.learning.metrics import format_report, gap, report
@@ -35,7 +35,7 @@ from vsg_sim.learning.oracles import (
 )
 
 
-def load_truth(root: Path) -> GroundTruth | None:
+def load_truth(root: Path) -> TruthMapping | None:
     """The synthetic generator's true probabilities for ``root``, or ``None`` if it has none
     (real 3RScan data, or a folder without ``synthetic_ground_truth.json``)."""
     from vsg_sim.synth import GROUND_TRUTH_FILE, load_ground_truth
@@ -59,9 +59,9 @@ def synthetic_references(
     }
 
 
-def truth_mapping(truth: Iterable[Any]) -> GroundTruth:
+def truth_mapping(truth: Iterable[Any]) -> TruthMapping:
     """``{(reference id, rescan id): (instance ids, (N, 3) probabilities)}`` from a
-    :class:`vsg_sim.synth.GroundTruth` (an iterable of ``PairTruth``)."""
+    :class:`vsg_sim.synth.GeneratorTruth` (an iterable of ``PairTruth``)."""
     return {
         (str(p.reference_id), str(p.rescan_id)): (p.instance_ids, p.probabilities) for p in truth
     }
@@ -71,7 +71,7 @@ def evaluate_checkpoint(
     ck: Checkpoint,
     dataset: Dataset,
     split: Split = "test",
-    truth: GroundTruth | None = None,
+    truth: TruthMapping | None = None,
     with_prior: bool = True,
     references: Mapping[str, ScenePredictions] | None = None,
     expected: ExpectedConfig | None = None,

@@ -25,12 +25,12 @@ from torch_geometric.data import Data
 from vsg_sim.data.scene import Dataset
 from vsg_sim.data.taxonomy import Taxonomy
 from vsg_sim.learning.dataset import PairKey, TrainingError, align_truth
-from vsg_sim.synth import GroundTruth as SynthGroundTruth
+from vsg_sim.synth import GeneratorTruth
 
 ScenePredictions = Mapping[str, tuple[np.ndarray, np.ndarray]]
 
 
-def truth_scenes(truth: SynthGroundTruth) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def truth_scenes(truth: GeneratorTruth) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """The true probabilities per scene (the same for every rescan of a reference)."""
     out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for p in truth:
@@ -38,7 +38,7 @@ def truth_scenes(truth: SynthGroundTruth) -> dict[str, tuple[np.ndarray, np.ndar
     return out
 
 
-def ideal_class_rates(dataset: Dataset, truth: SynthGroundTruth) -> dict[int, np.ndarray]:
+def ideal_class_rates(dataset: Dataset, truth: GeneratorTruth) -> dict[int, np.ndarray]:
     """Class id -> (3,) exact class rates: the mean true probability over all reference ->
     rescan pairs, state weighted by P(survives) among objects with a state, position by
     P(survives), instance unweighted (the conditioning of the label masks)."""
@@ -59,7 +59,7 @@ def ideal_class_rates(dataset: Dataset, truth: SynthGroundTruth) -> dict[int, np
 
 
 def ideal_prior_scenes(
-    dataset: Dataset, truth: SynthGroundTruth
+    dataset: Dataset, truth: GeneratorTruth
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """The ideal class prior as :data:`ScenePredictions` (state 0 for objects without a state)."""
     rates = ideal_class_rates(dataset, truth)

@@ -57,11 +57,11 @@ from vsg_sim.learning.embedding import (
     collate_graphs,
     fit_embedding,
 )
-from vsg_sim.learning.futures import attach_futures
 from vsg_sim.learning.inference import predict_logits, predictions_from_logits
 from vsg_sim.learning.metrics import Predictions, choose_thresholds, mean_auroc, report
 from vsg_sim.learning.models import ChangeModel, build_model, model_class
-from vsg_sim.synth.futures import Futures
+from vsg_sim.learning.sampled_outcomes import attach_sampled_outcomes
+from vsg_sim.synth.sampled_outcomes import SampledOutcomes
 
 PosWeight = Literal["inverse", "sqrt", "none"]
 POS_WEIGHTS: tuple[PosWeight, ...] = ("inverse", "sqrt", "none")
@@ -105,7 +105,7 @@ class TrainConfig:
             (class prior, oracle) are never recalibrated.
         futures: labels per training reference -> rescan pair: 1 is the written rescan only;
             K > 1 adds K - 1 further outcomes drawn from the synthetic generator's change
-            process (:mod:`vsg_sim.learning.futures`; needs ``train(futures=...)``). Pairs with
+            process (:mod:`vsg_sim.learning.sampled_outcomes`; needs ``train(futures=...)``). Pairs with
             a rescan as source, validation and test keep their one realised outcome.
         future_weight: ``"pair"`` (default): the K futures of a pair share its weight (1/K
             each; the loss sees the pair's average label, batches hold ``batch_size`` pairs);
@@ -465,7 +465,7 @@ def train(
     progress: bool = False,
     log: Callable[[str], None] | None = None,
     max_train_pairs: int | None = None,
-    futures: Futures | None = None,
+    futures: SampledOutcomes | None = None,
 ) -> TrainResult:
     """Train ``config.model`` on ``dataset`` (see the module docstring for the pipeline).
 
@@ -477,7 +477,7 @@ def train(
         max_train_pairs: keep a seeded random subset (``config.seed``) of this many training
             pairs, in their original order (smoke tests, ``experiments --quick``).
         futures: further outcomes of the training reference -> rescan pairs
-            (:func:`vsg_sim.learning.futures.load_futures`); needed when ``config.futures > 1``,
+            (:func:`vsg_sim.learning.sampled_outcomes.load_sampled_outcomes`); needed when ``config.futures > 1``,
             of which the first ``config.futures - 1`` are used.
     """
     config = config or TrainConfig()
@@ -505,15 +505,15 @@ def train(
         if futures is None:
             raise TrainingError(
                 f"TrainConfig.futures={config.futures} needs the generator's futures: pass "
-                "futures=vsg_sim.learning.futures.load_futures(root, K - 1, seed)"
+                "futures=vsg_sim.learning.sampled_outcomes.load_sampled_outcomes(root, K - 1, seed)"
             )
-        train_graphs, train_keys = attach_futures(
+        train_graphs, train_keys = attach_sampled_outcomes(
             train_graphs, train_keys, futures, config.futures, config.future_weight
         )
     val_graphs, val_keys = scene_graphs(splits.validation, spec, config.labels)
     if config.futures > 1 and futures is not None:
         # every future a pair of its own: early stopping and calibration see K outcomes
-        val_graphs, val_keys = attach_futures(
+        val_graphs, val_keys = attach_sampled_outcomes(
             val_graphs, val_keys, futures, config.futures, "future"
         )
     say(

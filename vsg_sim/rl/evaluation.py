@@ -68,8 +68,8 @@ class Episode:
 
 def make_planner_by_name(name: str, policy: str | None, seed: int) -> Any:
     """A planner of the comparison (``ppo``, ``random`` or any registry planner)."""
-    from planners import make_planner
-    from planners.tsp import TspConfig
+    from vsg_sim.planners import make_planner
+    from vsg_sim.planners.tsp import TspConfig
     from vsg_sim.rl.planner import DEFAULT_POLICY, PPOPlanner, RandomValidPlanner
 
     if name == "ppo":
@@ -82,8 +82,8 @@ def make_planner_by_name(name: str, policy: str | None, seed: int) -> Any:
 def run_planner_episode(env: Any, planner: Any, seed: int, n: int) -> tuple[float, bool]:
     """Reset ``env`` with ``seed`` and let ``planner`` choose until the env ends the episode
     or the planner stops; (metres driven, ``n`` changes found)."""
-    from planners import Observation
     from vsg_sim.benchmark.episodes import env_planning_problem
+    from vsg_sim.planners import Observation
 
     env.reset(seed=seed, options={"n": n})
     dist = env.distance_matrix()
@@ -186,7 +186,7 @@ def summarise(episodes: list[Episode], names: tuple[str, ...]) -> dict[str, Any]
     return out
 
 
-def format_summary(result: dict[str, Any]) -> str:
+def format_policy_comparison(result: dict[str, Any]) -> str:
     """A Markdown table of :func:`summarise`'s output."""
     s = result["summary"]
     ref = s["reference"]
@@ -213,7 +213,7 @@ __all__ = [
     "Episode",
     "EvalConfig",
     "evaluate_policies",
-    "format_summary",
+    "format_policy_comparison",
     "paired_interval",
     "run_planner_episode",
     "summarise",

@@ -1,8 +1,8 @@
 """The registered entry point of ``VSGChangeDetection-v0``: the env plus the model's predictions.
 
 ``envs`` never imports the learning code; this factory sits above both. It turns a DeltaVSG
-checkpoint into a :class:`~envs.observation.VariabilitySource` (a scan in, ``(ids, (K, 3)
-probabilities)`` out) and hands it to :class:`~envs.change_detection.VSGChangeDetectionEnv`,
+checkpoint into a :class:`~vsg_sim.envs.observation.VariabilitySource` (a scan in, ``(ids, (K, 3)
+probabilities)`` out) and hands it to :class:`~vsg_sim.envs.change_detection.VSGChangeDetectionEnv`,
 so that ``gymnasium.make("VSGChangeDetection-v0")`` observes the shipped model's predicted
 variability by default (``variability=None`` switches it off).
 """
@@ -16,11 +16,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from envs import vector as envs_vector
-from envs.change_detection import VSGChangeDetectionEnv
-from envs.observation import VariabilitySource, VariabilityTable
-from envs.vector import MaskedVectorEnv
 from vsg_sim.data.scene import Scan
+from vsg_sim.envs import vector as envs_vector
+from vsg_sim.envs.change_detection import VSGChangeDetectionEnv
+from vsg_sim.envs.observation import VariabilitySource, VariabilityTable
+from vsg_sim.envs.vector import MaskedVectorEnv
 
 #: ``variability="default"``: the shipped DeltaVSG checkpoint.
 DEFAULT = "default"
@@ -110,9 +110,9 @@ def make_vector_env(
     variability: str | Path | VariabilitySource | None = DEFAULT,
     **kwargs: Any,
 ) -> MaskedVectorEnv:
-    """The registered ``vector_entry_point``: :func:`envs.vector.make_vector_env` whose
+    """The registered ``vector_entry_point``: :func:`vsg_sim.envs.vector.make_vector_env` whose
     sub-envs observe ``variability``'s predictions, computed once here for the whole split
-    (a :class:`~envs.observation.VariabilityTable`: workers never load the model, and each
+    (a :class:`~vsg_sim.envs.observation.VariabilityTable`: workers never load the model, and each
     scan is predicted once for all sub-envs). Other keywords as there (``vector_mode=``,
     ``autoreset_mode=``, ``context=``, the env's options)."""
     vector_keys = {"vector_mode", "autoreset_mode", "max_episode_steps", "context"}

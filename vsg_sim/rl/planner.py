@@ -1,7 +1,7 @@
 """The trained policy as a planner (``ppo``), and a random valid policy to compare it with.
 
 :class:`PPOPlanner` rebuilds the env's flat observation rows from the planner's arrays alone
-(:func:`envs.observation.flat_object_features`: the same function the env uses), runs the
+(:func:`vsg_sim.envs.observation.flat_object_features`: the same function the env uses), runs the
 object-set network and takes the best unvisited object. It needs torch only (the weights are
 a plain ``state_dict``); the benchmark reaches it through :func:`register_with_benchmark`.
 """
@@ -14,12 +14,12 @@ from typing import Any
 
 import numpy as np
 
-from envs.observation import ClassTables, flat_feature_names, flat_object_features
-from planners.base import GroundTruth, Observation, Planner, PlanningProblem
-from planners.registry import register_planner
-from planners.tsp import TspConfig
 from vsg_sim.data.assets import ASSETS_DIR
 from vsg_sim.data.taxonomy import Taxonomy, default_taxonomy
+from vsg_sim.envs.observation import ClassTables, flat_feature_names, flat_object_features
+from vsg_sim.planners.base import GroundTruth, Observation, Planner, PlanningProblem
+from vsg_sim.planners.registry import register_planner
+from vsg_sim.planners.tsp import TspConfig
 from vsg_sim.rl.training import POLICY_FORMAT
 
 #: The shipped policy (trained by ``python -m vsg_sim.rl train``, card beside it).

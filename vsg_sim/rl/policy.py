@@ -1,6 +1,6 @@
 """A MaskablePPO policy over the object set: one shared network scores every object.
 
-The flat observation (:mod:`envs.observation`) holds ``M`` rows of ``F`` per-object features
+The flat observation (:mod:`vsg_sim.envs.observation`) holds ``M`` rows of ``F`` per-object features
 and the number of changes still to find. A plain MLP reads that vector as ``M * F`` unrelated
 numbers and must learn the same rule ``M`` times; this policy applies the same small network
 to each object instead (a Deep Sets / one-layer graph network over the object set):
@@ -27,7 +27,7 @@ from typing import Any
 import torch as th
 from torch import nn
 
-#: Columns of the flat per-object rows this network reads (see envs.observation).
+#: Columns of the flat per-object rows this network reads (see vsg_sim.envs.observation).
 VISITED, DISTANCE, HAS_STATE = 1, 3, 4
 #: Driving distances are divided by this before the network sees them (m).
 DISTANCE_SCALE = 10.0

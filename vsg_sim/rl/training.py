@@ -147,11 +147,11 @@ class _MakeTrainingEnv:
         self.variability = variability
 
     def __call__(self) -> gymnasium.Env[Any, Any]:
-        import envs
+        import vsg_sim.envs
 
         cfg = self.config
         env: gymnasium.Env[Any, Any] = gymnasium.make(
-            envs.ENV_ID,
+            vsg_sim.envs.ENV_ID,
             dataset=cfg.dataset,
             split=cfg.split,
             max_objects=cfg.max_objects,
@@ -284,7 +284,7 @@ def train_ppo(config: PPOConfig, out: Path | str, progress: bool = True) -> Trai
 
 
 def _object_features(config: PPOConfig) -> tuple[int, bool]:
-    from envs.observation import flat_feature_names
+    from vsg_sim.envs.observation import flat_feature_names
 
     with_var = config.variability is not None
     return len(flat_feature_names(with_var)), with_var

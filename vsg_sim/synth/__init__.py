@@ -11,7 +11,7 @@ Modules by job: :mod:`~vsg_sim.synth.config` (SynthConfig, the real 3RScan figur
 :mod:`~vsg_sim.synth.graph` (attributes, relationships), :mod:`~vsg_sim.synth.drafts` (the
 scenes before any rescan), :mod:`~vsg_sim.synth.change` (the change process, with every
 constant in its docstring), :mod:`~vsg_sim.synth.realise` (drawing and realising rescans),
-:mod:`~vsg_sim.synth.generator` (generate, write), :mod:`~vsg_sim.synth.futures` (more
+:mod:`~vsg_sim.synth.generator` (generate, write), :mod:`~vsg_sim.synth.sampled_outcomes` (more
 outcomes of the same rescans), :mod:`~vsg_sim.synth.ground_truth`,
 :mod:`~vsg_sim.synth.cache` and :mod:`~vsg_sim.synth.report` (calibration figures).
 """
@@ -34,10 +34,10 @@ from vsg_sim.synth.config import (
     SynthError,
     read_config,
 )
-from vsg_sim.synth.futures import Futures, PairFutures, sample_futures
 from vsg_sim.synth.generator import activity_blind_probabilities, generate, write_synthetic
-from vsg_sim.synth.ground_truth import GroundTruth, PairTruth, load_ground_truth
+from vsg_sim.synth.ground_truth import GeneratorTruth, PairTruth, load_ground_truth
 from vsg_sim.synth.report import calibration_report
+from vsg_sim.synth.sampled_outcomes import PairSampledOutcomes, SampledOutcomes, sample_outcomes
 
 __all__ = [
     "CACHE_ENV",
@@ -45,10 +45,10 @@ __all__ = [
     "CONTEXT_FACTORS",
     "GENERATOR_VERSION",
     "GROUND_TRUTH_FILE",
-    "Futures",
-    "GroundTruth",
-    "PairFutures",
+    "GeneratorTruth",
+    "PairSampledOutcomes",
     "PairTruth",
+    "SampledOutcomes",
     "SynthConfig",
     "SynthError",
     "activity_blind_probabilities",
@@ -60,6 +60,6 @@ __all__ = [
     "load_ground_truth",
     "read_config",
     "resolve_data_root",
-    "sample_futures",
+    "sample_outcomes",
     "write_synthetic",
 ]

@@ -41,14 +41,14 @@ from vsg_sim.synth.config import (
     SynthError,
 )
 from vsg_sim.synth.drafts import draft_scenes
-from vsg_sim.synth.ground_truth import GroundTruth
+from vsg_sim.synth.ground_truth import GeneratorTruth
 from vsg_sim.synth.realise import realise_scene
 from vsg_sim.synth.rooms import EXTRAS
 
 
 def generate(
     config: SynthConfig | None = None, taxonomy: Taxonomy | None = None
-) -> tuple[Dataset, GroundTruth]:
+) -> tuple[Dataset, GeneratorTruth]:
     """Generate the data set and its exact ground truth (deterministic in ``config.seed``)."""
     config = config or SynthConfig()
     taxonomy = taxonomy or default_taxonomy()
@@ -65,7 +65,7 @@ def generate(
         scene, pair_truths = realise_scene(d, p, config, taxonomy)
         scenes.append(scene)
         truths += pair_truths
-    return Dataset(tuple(scenes), taxonomy.digest()), GroundTruth(
+    return Dataset(tuple(scenes), taxonomy.digest()), GeneratorTruth(
         GENERATOR_VERSION, config.seed, tuple(truths)
     )
 

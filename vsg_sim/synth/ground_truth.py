@@ -5,7 +5,7 @@ probabilities ``(N, 3)`` in :data:`vsg_sim.data.labels.VARIABILITIES` order: sta
 (0 for objects without a state; see ``has_state``), position = ``Q_i`` (given survival,
 matching the label mask), instance = ``R_i`` (removed), plus the realised outcome ``(N, 3)``
 and the rescan's transform (:mod:`vsg_sim.synth.change` defines the probabilities).
-:class:`GroundTruth` is what ``synthetic_ground_truth.json`` holds; :func:`load_ground_truth`
+:class:`GeneratorTruth` is what ``synthetic_ground_truth.json`` holds; :func:`load_ground_truth`
 reads it.
 """
 
@@ -99,7 +99,7 @@ class PairTruth:
 
 
 @dataclass(frozen=True)
-class GroundTruth:
+class GeneratorTruth:
     """The exact change probabilities of every reference -> rescan pair of a synthetic set."""
 
     generator_version: int
@@ -140,8 +140,8 @@ class GroundTruth:
         }
 
     @staticmethod
-    def from_json(doc: dict[str, Any]) -> GroundTruth:
-        return GroundTruth(
+    def from_json(doc: dict[str, Any]) -> GeneratorTruth:
+        return GeneratorTruth(
             int(doc["generator_version"]),
             int(doc["seed"]),
             tuple(PairTruth.from_json(p) for p in doc["pairs"]),
@@ -157,7 +157,7 @@ def _rigid(values: Any, rescan_id: str) -> FloatArray:
     return matrix
 
 
-def load_ground_truth(root: Path | str) -> GroundTruth:
+def load_ground_truth(root: Path | str) -> GeneratorTruth:
     """Read ``synthetic_ground_truth.json`` of a synthetic data set root (through the data
     layer's safe JSON reader: regular file, bounded size and depth)."""
     path = Path(root) / GROUND_TRUTH_FILE
@@ -168,7 +168,7 @@ def load_ground_truth(root: Path | str) -> GroundTruth:
     except DatasetError as exc:
         raise SynthError(str(exc)) from None
     try:
-        return GroundTruth.from_json(doc)
+        return GeneratorTruth.from_json(doc)
     except (KeyError, TypeError, ValueError, OverflowError) as exc:
         detail = str(exc) if isinstance(exc, ValueError) else repr(exc)
         raise SynthError(f"{path}: malformed ground truth ({detail})") from None

@@ -14,7 +14,7 @@ from vsg_sim.synth.config import (
     REAL_NONRIGID_RATE,
     REAL_REMOVED_RATE,
 )
-from vsg_sim.synth.ground_truth import GroundTruth
+from vsg_sim.synth.ground_truth import GeneratorTruth
 
 
 def _spearman(a: list[float], b: list[float]) -> float:
@@ -25,7 +25,9 @@ def _spearman(a: list[float], b: list[float]) -> float:
     return float(spearmanr(a, b).statistic)
 
 
-def calibration_report(dataset: Dataset, ground_truth: GroundTruth | None = None) -> dict[str, Any]:
+def calibration_report(
+    dataset: Dataset, ground_truth: GeneratorTruth | None = None
+) -> dict[str, Any]:
     """Figures of a data set next to the real 3RScan ones (reference -> rescan object pairs).
 
     Moved = listed in ``rigid``; removed = absent from the rescan; state change = state sets

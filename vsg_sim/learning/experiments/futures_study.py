@@ -2,7 +2,7 @@
 
 DeltaVSG, the MLP and the class prior are trained with K = 1, 2, 4, 8, 16, ... labels per
 training reference -> rescan pair (the written one and K - 1 futures of the change process,
-:mod:`vsg_sim.learning.futures`), everything else at the study's setting, for every seed, and
+:mod:`vsg_sim.learning.sampled_outcomes`), everything else at the study's setting, for every seed, and
 scored with the expected metrics on the test reference -> rescan pairs; beside them the
 training time (wall, including building the graphs and calibration) and the peak RSS of the
 run (module :mod:`vsg_sim.learning.experiments.studies`).

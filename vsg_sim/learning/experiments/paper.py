@@ -13,8 +13,7 @@ from vsg_sim.data.fileio import atomic_write_bytes, atomic_write_json, atomic_wr
 from vsg_sim.data.fileio import check_writable_dir as _check_writable_dir
 from vsg_sim.data.scene import Dataset
 from vsg_sim.data.taxonomy import Taxonomy
-from vsg_sim.engine import WorkerInfo, summarise_workers
-from vsg_sim.learning.dataset import GroundTruth
+from vsg_sim.learning.dataset import TruthMapping
 from vsg_sim.learning.embedding import VARIABILITIES, EmbeddingConfig
 from vsg_sim.learning.experiments.figures import plot_pr_curves, plot_reliability
 from vsg_sim.learning.experiments.plan import ORACLE, Plan, build_tables, config_key
@@ -28,6 +27,7 @@ from vsg_sim.learning.experiments.tasks import (
 )
 from vsg_sim.learning.metrics import Predictions
 from vsg_sim.learning.training import TrainConfig
+from vsg_sim.runtime import WorkerInfo, summarise_workers
 
 
 def run_experiments(
@@ -35,7 +35,7 @@ def run_experiments(
     taxonomy: Taxonomy,
     plan: Plan,
     out: Path,
-    truth: GroundTruth | None = None,
+    truth: TruthMapping | None = None,
     progress: bool = True,
     log: Callable[[str], None] | None = None,
     executor: RunExecutor | None = None,
@@ -173,7 +173,7 @@ def plan_tasks(
     plan: Plan,
     configs: dict[str, TrainConfig],
     names: dict[str, str],
-    truth: GroundTruth | None,
+    truth: TruthMapping | None,
 ) -> list[RunTask]:
     """One task per (distinct configuration, seed), seeds outer; the first task of each seed
     also scores the Bayes oracle (Table I on synthetic data); the first seed's runs with the

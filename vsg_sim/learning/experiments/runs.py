@@ -11,7 +11,7 @@ import torch
 
 from vsg_sim.data.scene import Dataset
 from vsg_sim.data.taxonomy import Taxonomy
-from vsg_sim.learning.dataset import GroundTruth, scene_graphs
+from vsg_sim.learning.dataset import TruthMapping, scene_graphs
 from vsg_sim.learning.experiments.plan import ORACLE
 from vsg_sim.learning.inference import predict_graphs
 from vsg_sim.learning.metrics import Predictions, choose_thresholds, report
@@ -45,7 +45,7 @@ def run_one(
     dataset: Dataset,
     taxonomy: Taxonomy,
     config: TrainConfig,
-    truth: GroundTruth | None,
+    truth: TruthMapping | None,
     max_train_pairs: int | None = None,
     keep_predictions: bool = False,
 ) -> tuple[RunOutcome, TrainResult]:
@@ -78,14 +78,14 @@ def run_one(
     return outcome, res
 
 
-def reference_graphs(res: TrainResult, truth: GroundTruth, split: str) -> list[Any]:
+def reference_graphs(res: TrainResult, truth: TruthMapping, split: str) -> list[Any]:
     assert res.splits is not None
     scenes = getattr(res.splits, split)
     graphs, _ = scene_graphs(scenes, res.spec, res.config.labels, truth, reference_source_only=True)
     return [g for g in graphs if "p_true" in g]
 
 
-def oracle_outcome(res: TrainResult, truth: GroundTruth) -> RunOutcome | None:
+def oracle_outcome(res: TrainResult, truth: TruthMapping) -> RunOutcome | None:
     """The Bayes oracle on the test reference -> rescan pairs of ``res``'s splits, with its
     thresholds chosen on the validation reference pairs (``None`` if no pair has the truth)."""
     test = reference_graphs(res, truth, "test")

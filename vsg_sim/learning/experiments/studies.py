@@ -37,15 +37,15 @@ from vsg_sim.learning.embedding import EmbeddingConfig
 from vsg_sim.learning.evaluation import truth_mapping
 from vsg_sim.learning.expected import ExpectedConfig, TruthRows
 from vsg_sim.learning.experiments.runs import seed_everything
-from vsg_sim.learning.futures import load_futures
 from vsg_sim.learning.inference import predict_graphs
 from vsg_sim.learning.oracles import (
     blind_oracle_scenes,
     ideal_prior_scenes,
     scores_on_graphs,
 )
+from vsg_sim.learning.sampled_outcomes import load_sampled_outcomes
 from vsg_sim.learning.training import TrainConfig, train
-from vsg_sim.synth import Futures, load_ground_truth
+from vsg_sim.synth import SampledOutcomes, load_ground_truth
 
 #: Bump when a change of the code changes the numbers a journalled run holds.
 JOURNAL_VERSION = 1
@@ -126,9 +126,9 @@ class StudyData:
     graphs: list[Data]  # the test reference -> rescan graphs behind ``rows``
     references: dict[str, np.ndarray]
     config_text: str
-    _futures: dict[int, Futures] = field(default_factory=dict)
+    _futures: dict[int, SampledOutcomes] = field(default_factory=dict)
 
-    def futures(self, count: int, seed: int) -> Futures:
+    def futures(self, count: int, seed: int) -> SampledOutcomes:
         """At least ``count`` futures per pair of the training and validation scenes."""
         have = self._futures.get(seed)
         if have is None or have.count < count:
@@ -136,7 +136,7 @@ class StudyData:
                 s.scene_id
                 for s in (*self.dataset.split("train"), *self.dataset.split("validation"))
             ]
-            self._futures[seed] = load_futures(self.root, count, seed, scenes=ids)
+            self._futures[seed] = load_sampled_outcomes(self.root, count, seed, scenes=ids)
         return self._futures[seed]
 
 

@@ -6,7 +6,7 @@ all four) share one task per seed. :func:`run_task` is pure in its inputs (a
 :class:`LocalRunExecutor` runs the tasks in this process, one after another;
 :class:`RayRunExecutor` runs them as Ray tasks (the context travels once through the object
 store; each task sets the torch thread count, and training seeds itself), on a local Ray
-instance or a cluster, with Ray's retries (:mod:`vsg_sim.engine.ray_tasks`). Each result
+instance or a cluster, with Ray's retries (:mod:`vsg_sim.runtime.ray_tasks`). Each result
 carries the peak RSS of the process that trained it.
 """
 
@@ -19,10 +19,10 @@ from typing import Any, Protocol
 
 from vsg_sim.data.scene import Dataset
 from vsg_sim.data.taxonomy import Taxonomy
-from vsg_sim.engine import ExecutorConfig, WorkerInfo, worker_info
-from vsg_sim.learning.dataset import GroundTruth
+from vsg_sim.learning.dataset import TruthMapping
 from vsg_sim.learning.experiments.runs import RunOutcome, oracle_outcome, run_one
 from vsg_sim.learning.training import TrainConfig
+from vsg_sim.runtime import ExecutorConfig, WorkerInfo, worker_info
 
 
 @dataclass(frozen=True)
@@ -31,7 +31,7 @@ class RunContext:
 
     dataset: Dataset
     taxonomy: Taxonomy
-    truth: GroundTruth | None
+    truth: TruthMapping | None
     max_train_pairs: int | None
     threads: int = 1
 
@@ -120,7 +120,7 @@ class RayRunExecutor:
     """
 
     def __init__(self, workers: int | None = None, address: str | None = None) -> None:
-        from vsg_sim.engine.ray_tasks import require_ray
+        from vsg_sim.runtime.ray_tasks import require_ray
 
         require_ray()
         self.workers = workers
@@ -136,7 +136,7 @@ class RayRunExecutor:
     def map_runs(
         self, context: RunContext, tasks: Sequence[RunTask]
     ) -> Iterator[tuple[RunTask, TaskResult]]:
-        from vsg_sim.engine.ray_tasks import map_tasks, ray_session, remote, require_ray
+        from vsg_sim.runtime.ray_tasks import map_tasks, ray_session, remote, require_ray
 
         if not tasks:
             return

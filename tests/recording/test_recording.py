@@ -7,7 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vsg_sim.benchmark.recording import (
+from vsg_sim.cli.review import main as review_main
+from vsg_sim.recording.reader import read_recording
+from vsg_sim.recording.web import rerun_executable
+from vsg_sim.recording.writer import (
     HEADING_SPACING,
     OBJECTS,
     PATH_LIFT,
@@ -19,9 +22,6 @@ from vsg_sim.benchmark.recording import (
     variability_colours,
     write_recording,
 )
-from vsg_sim.benchmark.recording_reader import read_recording
-from vsg_sim.benchmark.web_viewer import rerun_executable
-from vsg_sim.cli.review import main as review_main
 
 PLANNERS = ["coverage", "vsg"]
 

@@ -1,8 +1,8 @@
 """Training on many futures: more labels of the training reference -> rescan pairs.
 
 A realised rescan is one random outcome of the change process, so a label is one coin flip of
-the object's true probability. :func:`vsg_sim.synth.sample_futures` draws further outcomes of
-the same pairs from the same process; :func:`attach_futures` adds them to the training graphs
+the object's true probability. :func:`vsg_sim.synth.sample_outcomes` draws further outcomes of
+the same pairs from the same process; :func:`attach_sampled_outcomes` adds them to the training graphs
 (the reference graph is the input of every future, so the grouped training loop still runs the
 model once per source graph: the cost grows only with the label rows, not with K).
 
@@ -25,27 +25,27 @@ from torch_geometric.data import Data
 
 from vsg_sim.learning.dataset import PairKey, TrainingError
 from vsg_sim.learning.embedding import with_labels
-from vsg_sim.synth.futures import Futures
+from vsg_sim.synth.sampled_outcomes import SampledOutcomes
 
 
-def load_futures(
+def load_sampled_outcomes(
     root: Path | str, count: int, seed: int, scenes: Sequence[str] | None = None
-) -> Futures:
+) -> SampledOutcomes:
     """``count`` further futures of every reference -> rescan pair of the synthetic set at
     ``root`` (its generator config is replayed; a few seconds). ``scenes``: only these."""
-    from vsg_sim.synth import SynthError, read_config, sample_futures
+    from vsg_sim.synth import SynthError, read_config, sample_outcomes
 
     try:
         config = read_config(root)
     except SynthError as exc:
         raise TrainingError(f"futures need a synthetic data set: {exc}") from None
-    return sample_futures(config, count, seed, scenes=scenes)
+    return sample_outcomes(config, count, seed, scenes=scenes)
 
 
-def attach_futures(
+def attach_sampled_outcomes(
     graphs: Sequence[Data],
     keys: Sequence[PairKey],
-    futures: Futures,
+    futures: SampledOutcomes,
     count: int,
     weighting: str = "pair",
 ) -> tuple[list[Data], list[PairKey]]:

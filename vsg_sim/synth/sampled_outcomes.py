@@ -1,7 +1,7 @@
 """Independent futures: more rescan outcomes of the same references from the same change process.
 
 A written rescan is ONE draw of the change process (:mod:`vsg_sim.synth.change`) for its
-reference. :func:`sample_futures` replays the generator's drafts and probabilities from the
+reference. :func:`sample_outcomes` replays the generator's drafts and probabilities from the
 data set's :class:`~vsg_sim.synth.config.SynthConfig` (a few seconds) and draws, for every
 reference -> rescan pair, ``count`` further outcomes with
 :func:`~vsg_sim.synth.realise.draw_outcome`, the exact draw the generator makes (removal
@@ -30,7 +30,7 @@ from vsg_sim.synth.realise import alternative_states, draw_outcome
 
 
 @dataclass(frozen=True)
-class PairFutures:
+class PairSampledOutcomes:
     """Further outcomes of one reference -> rescan pair (``K`` futures, ``N`` objects).
 
     Attributes:
@@ -57,20 +57,20 @@ class PairFutures:
 
 
 @dataclass(frozen=True)
-class Futures:
+class SampledOutcomes:
     """``count`` further outcomes of every reference -> rescan pair of a synthetic set."""
 
     count: int
     seed: int
-    pairs: dict[tuple[str, str], PairFutures]
+    pairs: dict[tuple[str, str], PairSampledOutcomes]
 
     def __len__(self) -> int:
         return len(self.pairs)
 
-    def __iter__(self) -> Iterator[PairFutures]:
+    def __iter__(self) -> Iterator[PairSampledOutcomes]:
         return iter(self.pairs.values())
 
-    def pair(self, reference_id: str, rescan_id: str) -> PairFutures:
+    def pair(self, reference_id: str, rescan_id: str) -> PairSampledOutcomes:
         try:
             return self.pairs[(reference_id, rescan_id)]
         except KeyError:
@@ -79,13 +79,13 @@ class Futures:
             ) from None
 
 
-def sample_futures(
+def sample_outcomes(
     config: SynthConfig,
     count: int,
     seed: int = 0,
     taxonomy: Taxonomy | None = None,
     scenes: Iterable[str] | None = None,
-) -> Futures:
+) -> SampledOutcomes:
     """``count`` independent futures of every reference -> rescan pair (module docstring).
 
     Args:
@@ -105,7 +105,7 @@ def sample_futures(
         drafts, taxonomy, config.state_change_rate, strength=config.context_strength
     )
     wanted = None if scenes is None else set(scenes)
-    pairs: dict[tuple[str, str], PairFutures] = {}
+    pairs: dict[tuple[str, str], PairSampledOutcomes] = {}
     for i, (d, p) in enumerate(zip(drafts, probs, strict=True)):
         if wanted is not None and d.scene_id not in wanted:
             continue
@@ -121,7 +121,9 @@ def sample_futures(
                 o = draw_outcome(d, p, rng)
                 changed = o.state_changed & can_change
                 out[k] = np.stack([changed[order] & has_state, o.moved[order], o.removed[order]], 1)
-            pairs[(d.scene_id, rescan_id)] = PairFutures(d.scene_id, rescan_id, ids, has_state, out)
+            pairs[(d.scene_id, rescan_id)] = PairSampledOutcomes(
+                d.scene_id, rescan_id, ids, has_state, out
+            )
     if wanted is not None and (missing := wanted - {k[0] for k in pairs}):
         raise SynthError(f"scenes {sorted(missing)[:3]} are not in this generator config")
-    return Futures(count, seed, pairs)
+    return SampledOutcomes(count, seed, pairs)

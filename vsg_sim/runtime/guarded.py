@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from vsg_sim.data.fileio import OutputError
-from vsg_sim.engine.workers import init_worker_process
+from vsg_sim.runtime.workers import init_worker_process
 
 #: Free bytes under which a file system counts as full.
 FULL_BYTES = 1 << 20

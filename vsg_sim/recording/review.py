@@ -1,9 +1,9 @@
 """Reviewing a recording without a display: a text summary and a PNG of its curves.
 
-:func:`format_summary` lists the episodes, the planners, each episode's distance to its last
+:func:`format_recording_summary` lists the episodes, the planners, each episode's distance to its last
 found change per planner and the mean distance-to-k curves; :func:`plot_summary` draws those
-curves in the planners' colours (:mod:`vsg_sim.benchmark.palette`, as in the recording). To look
-at the scene itself, serve the file in the web viewer (:mod:`vsg_sim.benchmark.web_viewer`).
+curves in the planners' colours (:mod:`vsg_sim.planners.palette`, as in the recording). To look
+at the scene itself, serve the file in the web viewer (:mod:`vsg_sim.recording.web`).
 """
 
 from __future__ import annotations
@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from vsg_sim.benchmark.palette import planner_colour
-from vsg_sim.benchmark.recording_reader import RecordingSummary
 from vsg_sim.data.fileio import atomic_write_bytes
+from vsg_sim.planners.palette import planner_colour
+from vsg_sim.recording.reader import RecordingSummary
 
 
-def format_summary(s: RecordingSummary) -> str:
+def format_recording_summary(s: RecordingSummary) -> str:
     """A plain-text table of what the recording holds."""
     lines = [
         f"recording {s.recording_id} (application {s.application_id}), "

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from vsg_sim.engine import EngineError, ExecutorConfig
-from vsg_sim.engine.ray_tasks import map_tasks, ray_session, remote
+from vsg_sim.runtime import ExecutorConfig, ExecutorError
+from vsg_sim.runtime.ray_tasks import map_tasks, ray_session, remote
 
 
 def _crash_once(marker: str, x: int) -> int:
@@ -57,9 +57,9 @@ def test_results_in_completion_order_and_task_errors_unwrapped(ray_instance) -> 
 
 
 def test_executor_config_errors() -> None:
-    with pytest.raises(EngineError, match="unknown executor 'dask'; choose among local, ray"):
+    with pytest.raises(ExecutorError, match="unknown executor 'dask'; choose among local, ray"):
         ExecutorConfig("dask")
-    with pytest.raises(EngineError, match="needs the ray executor"):
+    with pytest.raises(ExecutorError, match="needs the ray executor"):
         ExecutorConfig("local", address="auto")
-    with pytest.raises(EngineError, match="workers must be >= 1"):
+    with pytest.raises(ExecutorError, match="workers must be >= 1"):
         ExecutorConfig("ray", workers=0)

@@ -1,6 +1,6 @@
 """Reading a benchmark recording back with Rerun's own reader, and telling whether it is whole.
 
-A file is refused (:class:`~vsg_sim.benchmark.recording.RecordingError`) when it is not a
+A file is refused (:class:`~vsg_sim.recording.writer.RecordingError`) when it is not a
 Rerun file, was cut short (no Rerun footer: an interrupted copy or write), lacks the
 ``vsg_sim`` manifest or has another layout version, or misses episodes or planners the
 manifest lists (a partial recording). The message says how much of it could be read.
@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from vsg_sim.benchmark.recording import (
+from vsg_sim.recording.writer import (
     CAPTION,
     CHANGES,
     CURVES_EPISODE,
@@ -163,7 +163,7 @@ def _open(path: Path) -> tuple[Any, Any, bool]:
 
 
 def read_recording(path: Path | str) -> RecordingSummary:
-    """Read an ``.rrd`` file written by :func:`~vsg_sim.benchmark.recording.write_recording`.
+    """Read an ``.rrd`` file written by :func:`~vsg_sim.recording.writer.write_recording`.
 
     Raises:
         RecordingError: missing, unreadable, truncated or partial file (see the module doc).

@@ -1,11 +1,11 @@
 """A watcher process that kills this process's descendants if this process dies.
 
-Pool workers die with their parent by themselves (:func:`~vsg_sim.engine.workers.
+Pool workers die with their parent by themselves (:func:`~vsg_sim.runtime.workers.
 die_with_parent`); processes that third-party code starts cannot be changed that way. A local
 Ray instance is the case here: after ``kill -9`` of the driver, Ray's raylet and GCS follow it
 at once, but its dashboard and runtime-env agents linger for a minute or more (they try to
 report to the dead GCS before exiting). :func:`reap_descendants_on_death` starts a small
-detached watcher (``python -m vsg_sim.engine.reaper PID``, its own session, so it outlives a
+detached watcher (``python -m vsg_sim.runtime.reaper PID``, its own session, so it outlives a
 kill of its parent) that snapshots the descendants of ``PID`` every ``poll_s`` seconds and,
 once ``PID`` is gone, sends SIGKILL to every process of the last snapshot that is still the
 same process (pid and start time). When the block ends normally the watcher is stopped.
@@ -27,7 +27,7 @@ POLL_S = 0.5
 def reap_descendants_on_death(poll_s: float = POLL_S) -> Iterator[subprocess.Popen[bytes]]:
     """While the block runs, a watcher kills this process's descendants if it dies."""
     watcher = subprocess.Popen(
-        [sys.executable, "-m", "vsg_sim.engine.reaper", str(os.getpid()), str(poll_s)],
+        [sys.executable, "-m", "vsg_sim.runtime.reaper", str(os.getpid()), str(poll_s)],
         stdin=subprocess.DEVNULL,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,

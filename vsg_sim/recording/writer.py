@@ -42,8 +42,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 from scipy.spatial.transform import Rotation
 
-from vsg_sim.benchmark.palette import planner_rgb
 from vsg_sim.data.fileio import OutputError, atomic_write_bytes
+from vsg_sim.planners.palette import planner_rgb
 
 APP_ID = "vsg_sim"
 #: Version of the layout below; readers refuse other versions.

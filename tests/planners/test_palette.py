@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from vsg_sim.benchmark.palette import PLANNER_COLOURS, planner_colour, planner_rgb
+from vsg_sim.planners.palette import PLANNER_COLOURS, planner_colour, planner_rgb
 
 
 def test_known_planners_have_distinct_colours() -> None:

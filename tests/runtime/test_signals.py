@@ -7,7 +7,7 @@ import signal
 
 import pytest
 
-from vsg_sim.engine import RunInterrupted, SignalGuard
+from vsg_sim.runtime import RunInterrupted, SignalGuard
 
 
 def test_sigterm_raises_run_interrupted_with_exit_code() -> None:

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from tests.benchmark.test_recording import PLANNERS, episodes
-from vsg_sim.benchmark.recording import write_recording
-from vsg_sim.benchmark.web_viewer import ViewerError, serve_web_viewer, viewer_url
+from tests.recording.test_recording import PLANNERS, episodes
 from vsg_sim.cli.review import main as review_main
+from vsg_sim.recording.web import ViewerError, serve_web_viewer, viewer_url
+from vsg_sim.recording.writer import write_recording
 
 REPO = Path(__file__).resolve().parents[2]
 

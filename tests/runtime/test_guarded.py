@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from vsg_sim.data.fileio import OutputError
-from vsg_sim.engine.guarded import GuardedWriteError, check_free_space, write_in_child
+from vsg_sim.runtime.guarded import GuardedWriteError, check_free_space, write_in_child
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -56,8 +56,8 @@ SCRIPT = textwrap.dedent(
     import os, sys, time
     from pathlib import Path
     import numpy as np
-    from vsg_sim.benchmark.recording import EpisodeRecord, write_recording
-    from vsg_sim.engine.guarded import write_in_child
+    from vsg_sim.recording.writer import EpisodeRecord, write_recording
+    from vsg_sim.runtime.guarded import write_in_child
 
 
     def main(out):

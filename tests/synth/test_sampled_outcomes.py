@@ -1,22 +1,22 @@
-"""Futures: further outcomes of the same rescans from the same change process."""
+"""SampledOutcomes: further outcomes of the same rescans from the same change process."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from vsg_sim.synth import GroundTruth, SynthConfig, SynthError, generate, sample_futures
+from vsg_sim.synth import GeneratorTruth, SynthConfig, SynthError, generate, sample_outcomes
 
 CONFIG = SynthConfig(num_scenes=24, seed=7)
 
 
 @pytest.fixture(scope="module")
-def truth() -> GroundTruth:
+def truth() -> GeneratorTruth:
     return generate(CONFIG)[1]
 
 
-def test_futures_follow_the_true_probabilities(truth: GroundTruth) -> None:
-    fut = sample_futures(CONFIG, 300, seed=1)
+def test_futures_follow_the_true_probabilities(truth: GeneratorTruth) -> None:
+    fut = sample_outcomes(CONFIG, 300, seed=1)
     assert len(fut) == len(truth)
     z = []
     for t in truth:
@@ -38,22 +38,22 @@ def test_futures_follow_the_true_probabilities(truth: GroundTruth) -> None:
 
 
 def test_futures_are_seeded_and_prefix_stable() -> None:
-    a = sample_futures(CONFIG, 3, seed=0)
-    b = sample_futures(CONFIG, 5, seed=0)
-    c = sample_futures(CONFIG, 3, seed=1)
+    a = sample_outcomes(CONFIG, 3, seed=0)
+    b = sample_outcomes(CONFIG, 5, seed=0)
+    c = sample_outcomes(CONFIG, 3, seed=1)
     some = list(a.pairs)[:5]
     for key in some:
         np.testing.assert_array_equal(a.pairs[key].outcomes, b.pairs[key].outcomes[:3])
     assert any(not np.array_equal(a.pairs[k].outcomes, c.pairs[k].outcomes) for k in some)
-    only = sample_futures(CONFIG, 2, seed=0, scenes=[some[0][0]])
+    only = sample_outcomes(CONFIG, 2, seed=0, scenes=[some[0][0]])
     assert {k[0] for k in only.pairs} == {some[0][0]}
     np.testing.assert_array_equal(only.pairs[some[0]].outcomes, a.pairs[some[0]].outcomes[:2])
 
 
 def test_bad_requests_raise() -> None:
     with pytest.raises(SynthError, match="count"):
-        sample_futures(CONFIG, -1)
+        sample_outcomes(CONFIG, -1)
     with pytest.raises(SynthError, match="not in this generator config"):
-        sample_futures(CONFIG, 1, scenes=["nope"])
+        sample_outcomes(CONFIG, 1, scenes=["nope"])
     with pytest.raises(KeyError, match="no futures"):
-        sample_futures(CONFIG, 0, scenes=[]).pair("a", "b")
+        sample_outcomes(CONFIG, 0, scenes=[]).pair("a", "b")

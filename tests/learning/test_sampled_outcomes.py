@@ -14,7 +14,7 @@ from vsg_sim.data.labels import pair_labels
 from vsg_sim.data.taxonomy import default_taxonomy
 from vsg_sim.learning.dataset import TrainingError, scene_graphs
 from vsg_sim.learning.embedding import EmbeddingConfig, fit_embedding
-from vsg_sim.learning.futures import attach_futures, load_futures
+from vsg_sim.learning.sampled_outcomes import attach_sampled_outcomes, load_sampled_outcomes
 from vsg_sim.learning.training import TrainConfig, _group, source_groups, train
 from vsg_sim.synth import load_ground_truth
 
@@ -39,10 +39,10 @@ def test_attach_futures_weights_and_groups(synthetic_root: Path) -> None:
     scenes = ds.split("train")
     spec = fit_embedding([s for sc in scenes for s in sc.scans], tax, EMB)
     graphs, keys = scene_graphs(scenes, spec)
-    fut = load_futures(synthetic_root, 3, seed=0)
-    same, same_keys = attach_futures(graphs, keys, fut, 1)
+    fut = load_sampled_outcomes(synthetic_root, 3, seed=0)
+    same, same_keys = attach_sampled_outcomes(graphs, keys, fut, 1)
     assert same == list(graphs) and same_keys == list(keys)
-    g4, k4 = attach_futures(graphs, keys, fut, 4, "pair")
+    g4, k4 = attach_sampled_outcomes(graphs, keys, fut, 4, "pair")
     refs = sum(k.source_id == k.scene_id for k in keys)
     assert len(g4) == len(graphs) + 3 * refs and len(k4) == len(g4)
     groups = _group(g4, source_groups(k4))
@@ -52,10 +52,10 @@ def test_attach_futures_weights_and_groups(synthetic_root: Path) -> None:
     y, mask = pf.labels()
     np.testing.assert_allclose(g4[first + 1].mask.numpy(), mask[0] * 0.25)
     np.testing.assert_array_equal(g4[first + 2].y.numpy() > 0.5, y[1])
-    gf, _ = attach_futures(graphs, keys, fut, 4, "future")
+    gf, _ = attach_sampled_outcomes(graphs, keys, fut, 4, "future")
     assert sum(g.pairs for g in _group(gf, source_groups(keys=k4))) == len(graphs) + 3 * refs
     with pytest.raises(TrainingError, match="available"):
-        attach_futures(graphs, keys, fut, 5)
+        attach_sampled_outcomes(graphs, keys, fut, 5)
 
 
 def test_train_with_futures(synthetic_root: Path, tmp_path: Path) -> None:
@@ -64,7 +64,7 @@ def test_train_with_futures(synthetic_root: Path, tmp_path: Path) -> None:
     cfg = TrainConfig(model="mlp", embedding=EMB, epochs=1, futures=3, pairs="reference", seed=1)
     with pytest.raises(TrainingError, match="needs the generator's futures"):
         train(ds, tax, cfg)
-    res = train(ds, tax, cfg, futures=load_futures(synthetic_root, 2, seed=1))
+    res = train(ds, tax, cfg, futures=load_sampled_outcomes(synthetic_root, 2, seed=1))
     assert res.num_train_pairs == sum(len(s.rescans) for s in ds.split("train"))
     out = tmp_path / "m.pt"
     args = ["--data", str(synthetic_root), "--out", str(out), "--model", "mlp", "--epochs", "1"]

@@ -4,7 +4,7 @@ Ray is an optional extra (``pip install 'vsg-sim[ray]'``); it is imported only h
 when used. :func:`ray_session` connects to a cluster (``address``: ``"auto"``, ``"ray://host:
 10001"``, ``"host:6379"``) or starts a local instance with ``num_cpus`` CPUs, and measures how
 long that took (``ray.init`` sets its own SIGTERM handler; the caller's is put back, so a
-run's :class:`~vsg_sim.engine.SignalGuard` keeps working). :func:`remote` wraps a plain function as a Ray task with the project's retry
+run's :class:`~vsg_sim.runtime.SignalGuard` keeps working). :func:`remote` wraps a plain function as a Ray task with the project's retry
 policy: ``max_retries`` re-runs a task whose worker died (a crash, the OOM killer, a lost node)
 and ``retry_exceptions`` re-runs one that raised a transient error (``OSError``: a flaky
 shared file system). :func:`map_tasks` submits tasks with a bound on the number in flight and
@@ -23,8 +23,8 @@ from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
-from vsg_sim.engine.reaper import reap_descendants_on_death
-from vsg_sim.engine.workers import EngineError
+from vsg_sim.runtime.reaper import reap_descendants_on_death
+from vsg_sim.runtime.workers import ExecutorError
 
 T = TypeVar("T")
 
@@ -36,11 +36,11 @@ RAY_INSTALL_HINT = "pip install 'vsg-sim[ray]' (or pip install 'ray[default]')"
 
 
 def require_ray() -> Any:
-    """The ``ray`` module, or :class:`EngineError` saying how to install it."""
+    """The ``ray`` module, or :class:`ExecutorError` saying how to install it."""
     try:
         import ray
     except ImportError:
-        raise EngineError(
+        raise ExecutorError(
             f"the ray executor needs Ray, which is not installed: {RAY_INSTALL_HINT}"
         ) from None
     return ray
@@ -76,7 +76,7 @@ def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iter
     """Connect to ``address`` or start a local Ray instance (``num_cpus``, default all cores).
 
     An already initialised Ray (a test fixture, a notebook) is used as it is and left running.
-    A local instance started here is watched by :mod:`~vsg_sim.engine.reaper`, so that none
+    A local instance started here is watched by :mod:`~vsg_sim.runtime.reaper`, so that none
     of its processes outlives a ``kill -9`` of this one.
     """
     ray = require_ray()
@@ -84,7 +84,7 @@ def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iter
         yield RaySession(address, False, 0.0, int(ray.cluster_resources().get("CPU", 0)))
         return
     if num_cpus is not None and num_cpus < 1:
-        raise EngineError(f"ray workers must be >= 1, got {num_cpus}")
+        raise ExecutorError(f"ray workers must be >= 1, got {num_cpus}")
     with ExitStack() as stack:
         if not address:
             stack.enter_context(reap_descendants_on_death())
@@ -108,7 +108,7 @@ def _init(ray: Any, address: str | None, num_cpus: int | None) -> None:
             ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
     except (ConnectionError, RuntimeError, ValueError) as exc:
         where = f"the Ray cluster at {address}" if address else "a local Ray instance"
-        raise EngineError(f"cannot start {where}: {exc}") from None
+        raise ExecutorError(f"cannot start {where}: {exc}") from None
     finally:
         if main_thread:
             signal.signal(signal.SIGTERM, sigterm)
@@ -140,7 +140,7 @@ def map_tasks(
     """
     ray = require_ray()
     if max_in_flight < 1:
-        raise EngineError(f"max_in_flight must be >= 1, got {max_in_flight}")
+        raise ExecutorError(f"max_in_flight must be >= 1, got {max_in_flight}")
     queue = list(items)[::-1]
     pending: dict[Any, T] = {}
     try:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from vsg_sim.engine.workers import EngineError
+from vsg_sim.runtime.workers import ExecutorError
 
 EXECUTORS: tuple[str, ...] = ("local", "ray")
 
@@ -27,10 +27,10 @@ class ExecutorConfig:
 
     def __post_init__(self) -> None:
         if self.kind not in EXECUTORS:
-            raise EngineError(
+            raise ExecutorError(
                 f"unknown executor {self.kind!r}; choose among {', '.join(EXECUTORS)}"
             )
         if self.workers is not None and self.workers < 1:
-            raise EngineError(f"workers must be >= 1, got {self.workers}")
+            raise ExecutorError(f"workers must be >= 1, got {self.workers}")
         if self.address and self.kind != "ray":
-            raise EngineError(f"--address {self.address} needs the ray executor (--executor ray)")
+            raise ExecutorError(f"--address {self.address} needs the ray executor (--executor ray)")

@@ -26,7 +26,7 @@ from typing import Any
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
-class EngineError(ValueError):
+class ExecutorError(ValueError):
     """A run cannot be executed as asked (unknown executor, Ray missing or unreachable ...)."""
 
 

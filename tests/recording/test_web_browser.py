@@ -15,12 +15,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.benchmark.browser_helpers import capture_viewer, chromium_path, colour_pixels, png_pixels
+from tests.recording.browser_helpers import capture_viewer, chromium_path, colour_pixels, png_pixels
 from vsg_sim.benchmark import BenchmarkConfig, run_benchmark
-from vsg_sim.benchmark.palette import planner_rgb
-from vsg_sim.benchmark.recording import CHANGE_RGB, RecordingError
-from vsg_sim.benchmark.recording_reader import RecordingSummary, read_recording
-from vsg_sim.benchmark.web_viewer import serve_web_viewer
+from vsg_sim.planners.palette import planner_rgb
+from vsg_sim.recording.reader import RecordingSummary, read_recording
+from vsg_sim.recording.web import serve_web_viewer
+from vsg_sim.recording.writer import CHANGE_RGB, RecordingError
 
 PLANNERS = ("coverage", "class_prior", "oracle")
 CHROMIUM = chromium_path()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-BROWSER_TEST = "tests/benchmark/test_web_viewer_browser.py"
+BROWSER_TEST = "tests/recording/test_web_browser.py"
 
 
 def pytest_terminal_summary(terminalreporter: Any) -> None:
