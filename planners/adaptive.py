@@ -48,11 +48,12 @@ from vsg_sim.planners.base import (
     INSTANCE,
     POSITION,
     STATE,
-    GroundTruth,
     Observation,
     PlanningProblem,
+    RealisedChanges,
 )
 from vsg_sim.planners.expected import ExpectedDistancePlanner
+from vsg_sim.planners.needs import Need
 from vsg_sim.planners.tsp import TspConfig
 
 __all__ = [
@@ -129,6 +130,9 @@ class AdaptivePlanner(ExpectedDistancePlanner):
     """
 
     name = "adaptive"
+    label = "adaptive (DeltaVSG, cascades)"
+    colour = "#d62728"  # red
+    needs = frozenset({Need.MODEL_PROBABILITIES})
 
     def __init__(
         self,
@@ -163,8 +167,8 @@ class AdaptivePlanner(ExpectedDistancePlanner):
         self.posterior_activity: FloatArray = np.exp(self.log_prior)
 
     # ------------------------------------------------------------------ the model
-    def _reset(self, problem: PlanningProblem, ground_truth: GroundTruth | None) -> None:
-        super()._reset(problem, ground_truth)
+    def _reset(self, problem: PlanningProblem, realised: RealisedChanges | None) -> None:
+        super()._reset(problem, realised)
         probs = problem.change_probs
         if probs is None:  # checked by the parent; kept for type narrowing
             raise ValueError(f"planner {self.name!r} needs problem.change_probs")
@@ -239,6 +243,9 @@ class AdaptiveActivityPlanner(AdaptivePlanner):
     ``activity_weights`` (fitted on the training split) is required."""
 
     name = "adaptive_activity"
+    label = "adaptive (cascades, scene activity)"
+    colour = "#e377c2"  # pink
+    needs = frozenset({Need.MODEL_PROBABILITIES, Need.ACTIVITY_PRIOR})
 
     def __init__(self, activity_weights: ArrayLike, **kwargs: Any) -> None:
         if activity_weights is None:

@@ -9,42 +9,42 @@ Indexing convention (used by every planner and by the env)
   (the env's navigation module computes them).
 * :meth:`Planner.next_target` returns an object index (``0 <= i < N``) or ``None`` (stop).
 
-The loop (env or :func:`simulate_on_matrix`)::
+The loop (one implementation, :func:`vsg_sim.planners.episode.run_episode`)::
 
-    planner.reset(problem)                      # oracle planners: reset(problem, ground_truth)
+    planner.reset(problem)                      # the oracle: reset(problem, realised)
     obs = Observation.initial(problem.n_objects)
     while (i := planner.next_target(obs)) is not None:
         drive to node i + 1, sense object i
         obs = obs.after_visit(i, changed=..., distance=...)
 
-Planners see only the prior map, the robot's node and what was sensed so far. Planners with
-``reads_ground_truth = True`` (the oracles) additionally receive :class:`GroundTruth` and are
-labelled so in every table.
+Planners see only the prior map, the robot's node and what was sensed so far, plus what their
+class declares in ``needs`` (:mod:`vsg_sim.planners.needs`): a model's or the true change
+probabilities, per-class rates, a policy, or (the oracle) the :class:`RealisedChanges`.
+Planners that read ground truth are marked so in every table.
 """
 
 from __future__ import annotations
 
 import abc
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from vsg_sim.planners.needs import GROUND_TRUTH_NEEDS, PROBABILITY_NEEDS, Need
 from vsg_sim.planners.tsp import TspConfig, solve_open_path, validate_distance_matrix
 
 __all__ = [
     "INSTANCE",
     "POSITION",
     "STATE",
-    "GroundTruth",
     "Observation",
     "Planner",
     "PlanningProblem",
-    "SimulationResult",
+    "RealisedChanges",
     "combine_change_probabilities",
     "plan_path",
-    "simulate_on_matrix",
 ]
 
 STATE, POSITION, INSTANCE = 0, 1, 2
@@ -199,26 +199,21 @@ class PlanningProblem:
 
 
 @dataclass(frozen=True)
-class GroundTruth:
-    """What only oracle planners may read. ``N`` objects.
+class RealisedChanges:
+    """The changes of this episode: what only a planner that needs ``REALISED_CHANGES`` (the
+    clairvoyant oracle) may read. ``N`` objects.
 
     Attributes:
-        changed: ``(N,)`` bool, the object changed (any variability) between the scans.
-        true_probs: ``(N, 3)`` the generator's true change probabilities, or None.
+        changed: ``(N,)`` bool, the object changed in a way that counts and can be found.
     """
 
     changed: BoolArray
-    true_probs: FloatArray | None = None
 
     def __post_init__(self) -> None:
         ch = np.asarray(self.changed)
         if ch.ndim != 1:
             raise ValueError(f"changed must be 1-D, got shape {ch.shape}")
         object.__setattr__(self, "changed", _as_bool(ch, ch.shape, "changed"))
-        if self.true_probs is not None:
-            object.__setattr__(
-                self, "true_probs", _as_probs(self.true_probs, ch.shape[0], "true_probs")
-            )
 
 
 @dataclass(frozen=True)
@@ -290,16 +285,36 @@ def plan_path(
 class Planner(abc.ABC):
     """Base class of interactive planners.
 
-    Subclasses implement :meth:`_reset` and :meth:`_next_target`. The public methods check the
-    contract: ground truth only for ``reads_ground_truth`` planners, a stop once ``n`` changes
-    are found, never a structural, visited or out-of-range target.
+    A subclass sets ``name`` (its registry name), ``label`` (how tables and figures name it),
+    ``colour`` (``#rrggbb``, the same in every figure) and ``needs`` (what it reads besides the
+    prior map, :class:`~vsg_sim.planners.needs.Need`), and implements :meth:`_reset` and
+    :meth:`_next_target`. The public methods check the contract: the realised changes only for
+    planners that need them, probabilities present where needed, a stop once ``n`` changes are
+    found, never a structural, visited or out-of-range target.
     """
 
     name: ClassVar[str] = "planner"
+    label: ClassVar[str] = ""
+    colour: ClassVar[str] = ""
+    needs: ClassVar[frozenset[Need]] = frozenset()
+    #: Derived from ``needs``: the planner reads ground truth (marked ``*`` in tables).
     reads_ground_truth: ClassVar[bool] = False
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        needs = frozenset(Need(n) for n in cls.needs)
+        if len(needs & PROBABILITY_NEEDS) > 1:
+            raise TypeError(f"planner {cls.name!r}: at most one of {sorted(PROBABILITY_NEEDS)}")
+        cls.needs = needs
+        cls.reads_ground_truth = bool(needs & GROUND_TRUTH_NEEDS)
 
     def __init__(self) -> None:
         self._problem: PlanningProblem | None = None
+
+    @classmethod
+    def display_name(cls) -> str:
+        """``label`` (or ``name``), with ``*`` when the planner reads ground truth."""
+        return (cls.label or cls.name) + ("*" if cls.reads_ground_truth else "")
 
     @property
     def problem(self) -> PlanningProblem:
@@ -307,29 +322,44 @@ class Planner(abc.ABC):
             raise RuntimeError(f"planner {self.name!r}: call reset(problem) first")
         return self._problem
 
-    def reset(self, problem: PlanningProblem, ground_truth: GroundTruth | None = None) -> None:
+    def reset(self, problem: PlanningProblem, realised: RealisedChanges | None = None) -> None:
         """Start an episode on ``problem``.
 
         Raises:
-            PermissionError: ground truth passed to a planner that must not read it.
-            ValueError: an oracle planner called without ground truth, or a size mismatch.
+            PermissionError: realised changes passed to a planner that does not need them.
+            ValueError: a need not met (no ``change_probs``, no realised changes), or a size
+                mismatch.
         """
         if not isinstance(problem, PlanningProblem):
             raise TypeError(f"problem must be a PlanningProblem, got {type(problem).__name__}")
-        if ground_truth is not None and not self.reads_ground_truth:
+        wants_realised = Need.REALISED_CHANGES in self.needs
+        if realised is not None and not wants_realised:
             raise PermissionError(
-                f"planner {self.name!r} does not read ground truth; call reset(problem) without it"
+                f"planner {self.name!r} does not read the realised changes; "
+                "call reset(problem) without them"
             )
-        if self.reads_ground_truth:
-            if ground_truth is None:
-                raise ValueError(f"planner {self.name!r} reads ground truth; pass ground_truth=")
-            if ground_truth.changed.shape != (problem.n_objects,):
+        if wants_realised:
+            if realised is None:
                 raise ValueError(
-                    f"ground_truth.changed has shape {ground_truth.changed.shape}, "
+                    f"planner {self.name!r} reads the realised changes; pass realised="
+                )
+            if realised.changed.shape != (problem.n_objects,):
+                raise ValueError(
+                    f"realised.changed has shape {realised.changed.shape}, "
                     f"expected ({problem.n_objects},)"
                 )
+        if self.needs & PROBABILITY_NEEDS and problem.change_probs is None:
+            (need,) = self.needs & PROBABILITY_NEEDS
+            raise ValueError(
+                f"planner {self.name!r} needs problem.change_probs ({need.value}, (N, 3)); "
+                + (
+                    "real data has no true probabilities: leave the planner out"
+                    if need is Need.TRUE_PROBABILITIES
+                    else "use 'class_prior' or 'coverage' without a model"
+                )
+            )
         self._problem = problem
-        self._reset(problem, ground_truth)
+        self._reset(problem, realised)
 
     def next_target(self, observation: Observation) -> int | None:
         """The next object index to visit, or None to stop (n found, or nothing left)."""
@@ -354,7 +384,7 @@ class Planner(abc.ABC):
         return target
 
     @abc.abstractmethod
-    def _reset(self, problem: PlanningProblem, ground_truth: GroundTruth | None) -> None: ...
+    def _reset(self, problem: PlanningProblem, realised: RealisedChanges | None) -> None: ...
 
     @abc.abstractmethod
     def _next_target(self, observation: Observation) -> int | None: ...
@@ -384,65 +414,3 @@ class QueuePlanner(Planner):
     def _refill(self, observation: Observation) -> list[int]:
         """Called when the queue is exhausted; the default stops."""
         return []
-
-
-@dataclass(frozen=True)
-class SimulationResult:
-    """Outcome of :func:`simulate_on_matrix`.
-
-    Attributes:
-        order: object indices in visiting order.
-        distance: metres driven in total (to the n-th change when ``success``).
-        distance_to_change: metres driven when the 1st, 2nd, ... change was found (length
-            ``n_found``, at most ``n``).
-        n_found: changes found.
-        success: ``n_found >= n``.
-    """
-
-    order: tuple[int, ...]
-    distance: float
-    distance_to_change: tuple[float, ...]
-    n_found: int
-    success: bool
-
-
-def simulate_on_matrix(
-    planner: Planner,
-    problem: PlanningProblem,
-    changed_mask: ArrayLike,
-    *,
-    true_probs: ArrayLike | None = None,
-) -> SimulationResult:
-    """Run ``planner`` with noiseless sensing on the distance matrix alone (no physics).
-
-    Args:
-        planner: any planner; ground truth is passed only if ``planner.reads_ground_truth``.
-        problem: the planning problem.
-        changed_mask: ``(N,)`` bool, the true changes (what the sensor reports).
-        true_probs: ``(N, 3)`` the generator's probabilities (for ``vsg_true_prob``), optional.
-
-    Raises:
-        RuntimeError: the planner revisits an object or runs more than ``N`` steps.
-    """
-    n = problem.n_objects
-    changed = _as_bool(changed_mask, (n,), "changed_mask")
-    truth = GroundTruth(changed, None if true_probs is None else np.asarray(true_probs))
-    planner.reset(problem, truth if planner.reads_ground_truth else None)
-    obs = Observation.initial(n)
-    order: list[int] = []
-    to_change: list[float] = []
-    for _ in range(n + 1):
-        target = planner.next_target(obs)
-        if target is None:
-            break
-        step = float(problem.distances[obs.current_node, target + 1])
-        obs = obs.after_visit(target, bool(changed[target]), step)
-        order.append(target)
-        if changed[target]:
-            to_change.append(obs.distance)
-    else:
-        raise RuntimeError(f"planner {planner.name!r} did not stop after {n} visits")
-    found = obs.n_found
-    return SimulationResult(
-        tuple(order), obs.distance, tuple(to_change), found, found >= problem.n_changes
-    )

@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
-from vsg_sim.planners.base import GroundTruth, Observation, PlanningProblem, QueuePlanner, plan_path
+from vsg_sim.planners.base import (
+    Observation,
+    PlanningProblem,
+    QueuePlanner,
+    RealisedChanges,
+    plan_path,
+)
 from vsg_sim.planners.tsp import TspConfig
 
 __all__ = ["CoveragePlanner"]
@@ -15,12 +21,14 @@ class CoveragePlanner(QueuePlanner):
     """
 
     name = "coverage"
+    label = "Coverage"
+    colour = "#7f7f7f"  # grey: the baseline
 
     def __init__(self, tsp_config: TspConfig | None = None) -> None:
         super().__init__()
         self.tsp_config = tsp_config
 
-    def _reset(self, problem: PlanningProblem, ground_truth: GroundTruth | None) -> None:
+    def _reset(self, problem: PlanningProblem, realised: RealisedChanges | None) -> None:
         self._queue = plan_path(problem, 0, problem.candidates, self.tsp_config)
 
     def _next_target(self, observation: Observation) -> int | None:

@@ -32,20 +32,20 @@ translates into shorter mean distances; with badly calibrated ones it can still 
 
 from __future__ import annotations
 
-from dataclasses import replace
 from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
 
 from vsg_sim.planners.base import (
-    GroundTruth,
     Observation,
     Planner,
     PlanningProblem,
+    RealisedChanges,
     combine_change_probabilities,
     plan_path,
 )
+from vsg_sim.planners.needs import Need
 from vsg_sim.planners.tsp import TspConfig
 
 __all__ = ["ExpectedDistancePlanner", "ExpectedDistanceTrueProbPlanner", "expected_distance"]
@@ -130,6 +130,9 @@ class ExpectedDistancePlanner(Planner):
     """
 
     name = "expected_distance"
+    label = "expected distance (DeltaVSG)"
+    colour = "#2ca02c"  # green
+    needs = frozenset({Need.MODEL_PROBABILITIES})
 
     def __init__(
         self,
@@ -193,11 +196,8 @@ class ExpectedDistancePlanner(Planner):
         return out
 
     # ------------------------------------------------------------------ Planner API
-    def _reset(self, problem: PlanningProblem, ground_truth: GroundTruth | None) -> None:
-        if problem.change_probs is None:
-            raise ValueError(
-                f"planner {self.name!r} needs problem.change_probs (the model's (N, 3) prediction)"
-            )
+    def _reset(self, problem: PlanningProblem, realised: RealisedChanges | None) -> None:
+        assert problem.change_probs is not None  # checked by reset()
         p = combine_change_probabilities(problem.change_probs, problem.has_state)
         self._p_node = np.concatenate([[0.0], p])
         self._plan = plan_path(problem, 0, problem.candidates, self.tsp_config)
@@ -243,12 +243,6 @@ class ExpectedDistanceTrueProbPlanner(ExpectedDistancePlanner):
     """
 
     name = "expected_distance_true_prob"
-    reads_ground_truth = True
-
-    def _reset(self, problem: PlanningProblem, ground_truth: GroundTruth | None) -> None:
-        if ground_truth is None or ground_truth.true_probs is None:
-            raise ValueError(
-                f"planner {self.name!r} needs ground_truth.true_probs (the generator's "
-                "probabilities); real data has none"
-            )
-        super()._reset(replace(problem, change_probs=ground_truth.true_probs), None)
+    label = "expected distance (true probabilities)"
+    colour = "#98df8a"  # light green: the bound of expected_distance
+    needs = frozenset({Need.TRUE_PROBABILITIES})

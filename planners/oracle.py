@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from vsg_sim.planners.base import GroundTruth, Observation, PlanningProblem, QueuePlanner
+from vsg_sim.planners.base import Observation, PlanningProblem, QueuePlanner, RealisedChanges
+from vsg_sim.planners.needs import Need
 from vsg_sim.planners.tsp import TspConfig, solve_k_of_open_path
 
 __all__ = ["OraclePlanner"]
@@ -21,7 +22,9 @@ class OraclePlanner(QueuePlanner):
     """
 
     name = "oracle"
-    reads_ground_truth = True
+    label = "oracle (knows the changes)"
+    colour = "#000000"  # black: the clairvoyant lower bound
+    needs = frozenset({Need.REALISED_CHANGES})
 
     def __init__(self, tsp_config: TspConfig | None = None, exact_max_targets: int = 14) -> None:
         super().__init__()
@@ -29,10 +32,10 @@ class OraclePlanner(QueuePlanner):
         self.exact_max_targets = exact_max_targets
         self.optimal = False
 
-    def _reset(self, problem: PlanningProblem, ground_truth: GroundTruth | None) -> None:
-        if ground_truth is None:  # guarded by Planner.reset; kept for type narrowing
-            raise ValueError("oracle needs ground truth")
-        changed = np.flatnonzero(ground_truth.changed & ~problem.structural)
+    def _reset(self, problem: PlanningProblem, realised: RealisedChanges | None) -> None:
+        if realised is None:  # guarded by Planner.reset; kept for type narrowing
+            raise ValueError("oracle needs the realised changes")
+        changed = np.flatnonzero(realised.changed & ~problem.structural)
         res = solve_k_of_open_path(
             problem.distances,
             0,

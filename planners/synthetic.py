@@ -7,17 +7,24 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from vsg_sim.planners.base import GroundTruth, PlanningProblem, combine_change_probabilities
+from vsg_sim.planners.base import PlanningProblem, combine_change_probabilities
 
 __all__ = ["SyntheticEpisode", "random_problem"]
 
 
 @dataclass(frozen=True)
 class SyntheticEpisode:
-    """A random problem with its calibrated ground truth."""
+    """A random problem with its calibrated ground truth.
+
+    Attributes:
+        problem: ``change_probs`` are the (noisy) predictions.
+        changed: ``(N,)`` bool, the drawn changes.
+        true_probs: ``(N, 3)`` the true probabilities the changes were drawn from.
+    """
 
     problem: PlanningProblem
-    truth: GroundTruth
+    changed: NDArray[np.bool_]
+    true_probs: NDArray[np.float64]
 
 
 def random_problem(
@@ -72,4 +79,4 @@ def random_problem(
         has_state=has_state,
         rng=np.random.default_rng(rng.integers(2**32)),
     )
-    return SyntheticEpisode(problem, GroundTruth(changed, true))
+    return SyntheticEpisode(problem, changed, true)

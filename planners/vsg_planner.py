@@ -9,9 +9,10 @@ deterministic.
 
 Variants differ only in where the probabilities come from:
 
-* ``vsg``: ``problem.change_probs`` (DeltaVSG's prediction on the prior map);
-* ``class_prior``: per-class change frequencies passed to the constructor;
-* ``vsg_true_prob``: the generator's true probabilities (**reads ground truth**).
+* ``vsg``: ``problem.change_probs`` = DeltaVSG's prediction on the prior map;
+* ``class_prior``: per-class change frequencies of the training split (constructor);
+* ``vsg_true_prob``: ``problem.change_probs`` = the generator's true probabilities (**reads
+  ground truth**).
 """
 
 from __future__ import annotations
@@ -22,13 +23,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from vsg_sim.planners.base import (
-    GroundTruth,
     Observation,
     PlanningProblem,
     QueuePlanner,
+    RealisedChanges,
     combine_change_probabilities,
     plan_path,
 )
+from vsg_sim.planners.needs import Need
 from vsg_sim.planners.tsp import TspConfig
 
 __all__ = ["ClassPriorPlanner", "VSGPlanner", "VSGTrueProbPlanner", "class_rate_table"]
@@ -43,6 +45,9 @@ class VSGPlanner(QueuePlanner):
     """
 
     name = "vsg"
+    label = "VSG-Planner (DeltaVSG)"
+    colour = "#1f77b4"  # blue
+    needs = frozenset({Need.MODEL_PROBABILITIES})
 
     def __init__(self, extra: int = 3, tsp_config: TspConfig | None = None) -> None:
         super().__init__()
@@ -52,19 +57,14 @@ class VSGPlanner(QueuePlanner):
         self.tsp_config = tsp_config
         self.change_probability: NDArray[np.float64] = np.zeros(0)
 
-    def probabilities(
-        self, problem: PlanningProblem, ground_truth: GroundTruth | None
-    ) -> NDArray[np.float64]:
-        """``(N, 3)`` probabilities this variant ranks by."""
-        if problem.change_probs is None:
-            raise ValueError(
-                f"planner {self.name!r} needs problem.change_probs (the model's (N, 3) "
-                "prediction); use 'class_prior' or 'coverage' without a model"
-            )
+    def probabilities(self, problem: PlanningProblem) -> NDArray[np.float64]:
+        """``(N, 3)`` probabilities this variant ranks by (``problem.change_probs``, which
+        :meth:`reset` checked)."""
+        assert problem.change_probs is not None
         return problem.change_probs
 
-    def _reset(self, problem: PlanningProblem, ground_truth: GroundTruth | None) -> None:
-        probs = self.probabilities(problem, ground_truth)
+    def _reset(self, problem: PlanningProblem, realised: RealisedChanges | None) -> None:
+        probs = self.probabilities(problem)
         self.change_probability = combine_change_probabilities(probs, problem.has_state)
         cand = problem.candidates
         ranked = cand[np.argsort(-self.change_probability[cand], kind="stable")]
@@ -118,6 +118,9 @@ class ClassPriorPlanner(VSGPlanner):
     """
 
     name = "class_prior"
+    label = "VSG-Planner (class prior)"
+    colour = "#ff7f0e"  # orange
+    needs = frozenset({Need.CLASS_RATES})
 
     def __init__(
         self,
@@ -128,9 +131,7 @@ class ClassPriorPlanner(VSGPlanner):
         super().__init__(extra, tsp_config)
         self.class_rates = class_rates
 
-    def probabilities(
-        self, problem: PlanningProblem, ground_truth: GroundTruth | None
-    ) -> NDArray[np.float64]:
+    def probabilities(self, problem: PlanningProblem) -> NDArray[np.float64]:
         rates = class_rate_table(self.class_rates, problem.class_ids)
         if not np.isfinite(rates).all() or (rates < 0).any() or (rates > 1).any():
             raise ValueError("class_rates must be probabilities in [0, 1]")
@@ -144,14 +145,6 @@ class VSGTrueProbPlanner(VSGPlanner):
     """
 
     name = "vsg_true_prob"
-    reads_ground_truth = True
-
-    def probabilities(
-        self, problem: PlanningProblem, ground_truth: GroundTruth | None
-    ) -> NDArray[np.float64]:
-        if ground_truth is None or ground_truth.true_probs is None:
-            raise ValueError(
-                "planner 'vsg_true_prob' needs ground_truth.true_probs (the generator's "
-                "probabilities); real data has none"
-            )
-        return ground_truth.true_probs
+    label = "VSG-Planner (true probabilities)"
+    colour = "#aec7e8"  # light blue: the bound of vsg
+    needs = frozenset({Need.TRUE_PROBABILITIES})

@@ -30,20 +30,22 @@ from tests.benchmark.run_helpers import (
     wait_for_journal,
     wait_gone,
 )
-from vsg_sim.benchmark import BenchmarkError, run_benchmark
-from vsg_sim.benchmark.journal import JournalWriter, read_journal
-from vsg_sim.benchmark.run_folder import (
-    JOURNAL,
-    MANIFEST,
-    OUTPUT_NAMES,
-    RUN_DIR,
-    RunFolder,
-    read_manifest,
-    verify_outputs,
-)
+from vsg_sim.benchmark import run_benchmark
+from vsg_sim.benchmark.report import OUTPUT_FILES
 from vsg_sim.cli.benchmark import main
 from vsg_sim.data.fileio import OutputError
 from vsg_sim.recording.reader import read_recording
+from vsg_sim.runtime.journal import JournalError, JournalWriter, read_journal
+from vsg_sim.runtime.run_folder import (
+    JOURNAL,
+    MANIFEST,
+    RunFolder,
+    read_manifest,
+    run_dir_name,
+    verify_outputs,
+)
+
+RUN_DIR = run_dir_name("benchmark")
 
 
 @pytest.fixture(scope="module")
@@ -79,7 +81,7 @@ def test_outputs_are_one_verified_set(reference: tuple[dict, Path]) -> None:
     journal = read_journal(out / JOURNAL)
     assert journal.header["run_id"] == manifest["run_id"]
     assert journal.header["config_hash"] == manifest["config_hash"]
-    assert sorted(journal.records) == sorted({e["pair"] for e in doc["episodes"]})
+    assert sorted(map(int, journal.records)) == sorted({e["pair"] for e in doc["episodes"]})
     assert doc["summary"]["run"]["pairs_resumed"] == 0
     assert doc["summary"]["run"]["workers"][0]["pid"] == os.getpid()
 
@@ -91,7 +93,7 @@ def test_verify_names_a_changed_file(reference: tuple[dict, Path], tmp_path: Pat
     with pytest.raises(OutputError, match=r"summary\.md: differs"):
         verify_outputs(copy)
     (copy / MANIFEST).unlink()
-    with pytest.raises(OutputError, match="no complete benchmark run"):
+    with pytest.raises(OutputError, match="no complete run"):
         verify_outputs(copy)
 
 
@@ -105,9 +107,9 @@ def test_resume_of_a_hand_cut_journal_gives_the_same_figures(
     (out / RUN_DIR / "staging").mkdir()
     (out / RUN_DIR / "staging" / "results.json").write_text("{")
     config = small_config(synthetic_root, out)
-    with pytest.raises(BenchmarkError, match=r"holds an interrupted run \(1 of 4 pairs"):
+    with pytest.raises(JournalError, match=r"holds an interrupted run \(1 of 4 pairs"):
         run_benchmark(config, progress=False)
-    with pytest.raises(BenchmarkError, match=r"differs in: seed \(0 -> 1\)"):
+    with pytest.raises(JournalError, match=r"differs in: seed \(0 -> 1\)"):
         run_benchmark(small_config(synthetic_root, out, seed=1), progress=False, resume=True)
     resumed = run_benchmark(config, progress=False, resume=True)
     assert figures(resumed) == figures(doc)
@@ -117,9 +119,9 @@ def test_resume_of_a_hand_cut_journal_gives_the_same_figures(
     verify_outputs(out)
     # the trajectories the recording shows survive the journal, and the recordings agree
     traj = lambda path: {  # noqa: E731
-        (e.pair, e.planner): e.trajectory
+        (e["pair"], e["planner"]): e["trajectory"]
         for r in read_journal(path).records.values()
-        for e in r.episodes
+        for e in r.result
     }
     assert traj(out / JOURNAL) == traj(ref_out / JOURNAL)
     assert any(traj(out / JOURNAL).values())
@@ -140,7 +142,7 @@ def test_damaged_journal_restart_and_resume_of_a_finished_run(
     out = _interrupted_copy(ref_out, tmp_path / "out", pairs=2)
     (out / RUN_DIR / JOURNAL).write_bytes(b"not json\n")
     for resume in (True, False):
-        with pytest.raises(BenchmarkError, match=r"journal.jsonl:1: not a JSON line.*--restart"):
+        with pytest.raises(JournalError, match=r"journal.jsonl:1: not a JSON line.*--restart"):
             run_benchmark(small_config(synthetic_root, out), progress=False, resume=resume)
     one_pair = small_config(synthetic_root, out, split="test", max_pairs=1)
     restarted = run_benchmark(one_pair, progress=False, restart=True)
@@ -153,7 +155,7 @@ def test_damaged_journal_restart_and_resume_of_a_finished_run(
     assert run_benchmark(one_pair, progress=False)["summary"]["pairs"] == 1
     empty = tmp_path / "empty"
     empty.mkdir()
-    with pytest.raises(BenchmarkError, match="nothing to resume"):
+    with pytest.raises(JournalError, match="nothing to resume"):
         run_benchmark(small_config(synthetic_root, empty), progress=False, resume=True)
     finished = tmp_path / "finished"
     shutil.copytree(ref_out, finished)
@@ -305,6 +307,6 @@ def test_full_disk_is_an_error_naming_the_file_then_resume(
     first = next(line for line in res.stdout.splitlines() if line.startswith("FIRST"))
     assert first.startswith("FIRST 2 error: "), first
     assert "No space left" in first or "not enough free space" in first, first
-    assert any(f"staging/{name}: " in first for name in OUTPUT_NAMES), first  # the file named
+    assert any(f"staging/{name}: " in first for name in OUTPUT_FILES), first  # the file named
     assert "LEFT ['.benchmark-run']" in res.stdout  # no output of the failed run in place
     assert "RESUMED 0" in res.stdout

@@ -104,10 +104,10 @@ def test_neutral_adaptive_planner_is_the_expected_distance_planner() -> None:
     for _ in range(4):
         ep = random_problem(rng, 14, int(rng.integers(1, 4)))
         a = simulate_on_matrix(
-            AdaptivePlanner(cascades=False, tsp_config=FAST), ep.problem, ep.truth.changed
+            AdaptivePlanner(cascades=False, tsp_config=FAST), ep.problem, ep.changed
         )
         e = simulate_on_matrix(
-            make_planner("expected_distance", tsp_config=FAST), ep.problem, ep.truth.changed
+            make_planner("expected_distance", tsp_config=FAST), ep.problem, ep.changed
         )
         assert a.order == e.order
 

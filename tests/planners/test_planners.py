@@ -2,17 +2,24 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from vsg_sim.planners import (
-    GroundTruth,
+    Need,
     Observation,
+    Planner,
     PlanningProblem,
+    RealisedChanges,
     UnknownPlannerError,
     available_planners,
     combine_change_probabilities,
     make_planner,
+    planner_class,
+    prepare_planner,
+    register_planner,
     simulate_on_matrix,
 )
 from vsg_sim.planners.expected import expected_distance
@@ -43,12 +50,10 @@ def _episodes(count: int, n_objects: int = 18) -> list:
 @pytest.mark.parametrize("name", available_planners())
 def test_each_object_once_and_stop_at_n(name: str) -> None:
     for ep in _episodes(6):
-        res = simulate_on_matrix(
-            _make(name), ep.problem, ep.truth.changed, true_probs=ep.truth.true_probs
-        )
+        res = simulate_on_matrix(_make(name), ep.problem, ep.changed, true_probs=ep.true_probs)
         assert len(set(res.order)) == len(res.order)
         assert not ep.problem.structural[list(res.order)].any()
-        changed = ep.truth.changed[list(res.order)]
+        changed = ep.changed[list(res.order)]
         n = ep.problem.n_changes
         assert res.n_found == int(changed.sum()) == len(res.distance_to_change)
         if res.success:  # stops exactly at the n-th change
@@ -56,21 +61,21 @@ def test_each_object_once_and_stop_at_n(name: str) -> None:
             assert res.distance == pytest.approx(res.distance_to_change[-1])
         elif name != "oracle":  # gave up only after covering every candidate
             assert len(res.order) == ep.problem.candidates.size
-        assert res.distance_to_change == tuple(sorted(res.distance_to_change))
+        assert res.distance_to_change == sorted(res.distance_to_change)
 
 
 def test_oracle_is_never_longer() -> None:
     names = [n for n in available_planners() if n != "oracle"]
     checked = 0
     for ep in _episodes(12, n_objects=16):
-        if ep.truth.changed.sum() < ep.problem.n_changes:
+        if ep.changed.sum() < ep.problem.n_changes:
             continue
         oracle = make_planner("oracle")
-        best = simulate_on_matrix(oracle, ep.problem, ep.truth.changed)
+        best = simulate_on_matrix(oracle, ep.problem, ep.changed)
         assert oracle.optimal and best.success
         for name in names:
             other = simulate_on_matrix(
-                _make(name), ep.problem, ep.truth.changed, true_probs=ep.truth.true_probs
+                _make(name), ep.problem, ep.changed, true_probs=ep.true_probs
             )
             assert best.distance <= other.distance + 1e-6, name
         checked += 1
@@ -89,18 +94,80 @@ def test_vsg_visits_top_n_plus_3_first() -> None:
 
 def test_ground_truth_access_is_explicit() -> None:
     ep = _episodes(1)[0]
-    truth = GroundTruth(ep.truth.changed)
-    with pytest.raises(PermissionError, match="ground truth"):
-        make_planner("vsg").reset(ep.problem, truth)
-    with pytest.raises(ValueError, match="ground_truth"):
+    realised = RealisedChanges(ep.changed)
+    with pytest.raises(PermissionError, match="does not read the realised changes"):
+        make_planner("vsg").reset(ep.problem, realised)
+    with pytest.raises(ValueError, match="pass realised="):
         make_planner("oracle").reset(ep.problem)
-    with pytest.raises(ValueError, match="true_probs"):
-        make_planner("vsg_true_prob").reset(ep.problem, truth)
-    readers = {n for n in available_planners() if _make(n).reads_ground_truth}
+    bare = replace(ep.problem, change_probs=None)
+    with pytest.raises(ValueError, match=r"true_probabilities.*real data"):
+        make_planner("vsg_true_prob").reset(bare)
+    with pytest.raises(ValueError, match="true_probabilities"):
+        make_planner("expected_distance_true_prob").reset(bare)
+    readers = {n for n in available_planners() if planner_class(n).reads_ground_truth}
     assert readers == {"oracle", "vsg_true_prob", "expected_distance_true_prob"}
-    with pytest.raises(ValueError, match="true_probs"):
-        make_planner("expected_distance_true_prob").reset(ep.problem, truth)
     assert set(available_planners(include_ground_truth=False)).isdisjoint(readers)
+
+
+def test_needs_are_met_from_the_supply() -> None:
+    """prepare_planner gives each planner what its class declares, and only that."""
+    ep = _episodes(1)[0]
+    supply = {
+        Need.MODEL_PROBABILITIES: ep.problem.change_probs,
+        Need.TRUE_PROBABILITIES: ep.true_probs,
+        Need.REALISED_CHANGES: ep.changed,
+        Need.CLASS_RATES: CLASS_RATES,
+        Need.ACTIVITY_PRIOR: np.ones(9),
+        Need.POLICY: None,
+    }
+    planner, problem, realised = prepare_planner("vsg_true_prob", ep.problem, supply.__getitem__)
+    np.testing.assert_array_equal(problem.change_probs, ep.true_probs)
+    assert realised is None
+    planner, problem, realised = prepare_planner("oracle", ep.problem, supply.__getitem__)
+    assert problem.change_probs is None and realised is not None
+    np.testing.assert_array_equal(realised.changed, ep.changed)
+    planner, problem, _ = prepare_planner("class_prior", ep.problem, supply.__getitem__)
+    assert problem.change_probs is None and planner.class_rates is CLASS_RATES  # type: ignore[attr-defined]
+    missing = {**supply, Need.TRUE_PROBABILITIES: None}
+    with pytest.raises(ValueError, match="needs true_probabilities, which this run does not have"):
+        prepare_planner("expected_distance_true_prob", ep.problem, missing.__getitem__)
+
+
+class _NearestPlanner(Planner):
+    """The worked example of the docs: the nearest unvisited object, no needs."""
+
+    name = "nearest_test"
+    label = "nearest first"
+    colour = "#123456"
+
+    def __init__(self, tsp_config: object = None) -> None:
+        super().__init__()
+
+    def _reset(self, problem: PlanningProblem, realised: RealisedChanges | None) -> None:
+        pass
+
+    def _next_target(self, observation: Observation) -> int | None:
+        left = np.flatnonzero(~observation.visited & ~self.problem.structural)
+        if left.size == 0:
+            return None
+        d = self.problem.distances[observation.current_node, left + 1]
+        return int(left[np.argmin(d)])
+
+
+def test_a_new_planner_is_one_class_and_one_registration() -> None:
+    from vsg_sim.planners import PLANNERS, planner_colour
+
+    register_planner(_NearestPlanner)
+    try:
+        assert register_planner(_NearestPlanner) is _NearestPlanner  # again: a no-op
+        assert planner_colour("nearest_test") == "#123456"
+        ep = _episodes(1)[0]
+        res = simulate_on_matrix(make_planner("nearest_test"), ep.problem, ep.changed)
+        assert len(set(res.order)) == len(res.order) >= 1
+        with pytest.raises(ValueError, match="taken"):
+            register_planner("somewhere:Else", name="nearest_test")
+    finally:
+        PLANNERS.pop("nearest_test")
 
 
 def test_registry_errors() -> None:

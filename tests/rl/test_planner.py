@@ -13,7 +13,8 @@ from vsg_sim.data.scene import Dataset, Scan
 from vsg_sim.envs.change_detection import VSGChangeDetectionEnv
 from vsg_sim.envs.observation import flat_feature_names
 from vsg_sim.planners import Observation, PlanningProblem
-from vsg_sim.rl.planner import PolicyError, PPOPlanner, RandomValidPlanner, load_policy
+from vsg_sim.planners.random_valid import RandomValidPlanner
+from vsg_sim.rl.planner import PolicyError, PPOPlanner, load_policy
 from vsg_sim.rl.policy import ObjectSetNetwork
 from vsg_sim.rl.training import POLICY_FORMAT
 

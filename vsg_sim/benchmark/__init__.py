@@ -1,13 +1,14 @@
 """The planner benchmark: planners x reference -> rescan pairs x n in the simulated robot.
 
-The run: options and plain-data results (:mod:`~vsg_sim.benchmark.config`), which pairs
-support which n (:mod:`~vsg_sim.benchmark.jobs`), the episode loop
-(:mod:`~vsg_sim.benchmark.episodes`), executors (:mod:`~vsg_sim.benchmark.executor`) and
-:func:`run_benchmark` (:mod:`~vsg_sim.benchmark.runner`). The figures with bootstrap intervals
-(:mod:`~vsg_sim.benchmark.metrics`, :mod:`~vsg_sim.benchmark.summary`), the report
-(:mod:`~vsg_sim.benchmark.report`: Markdown, CSV, the plot), the Rerun recording
-(:mod:`~vsg_sim.benchmark.report`, :mod:`~vsg_sim.recording.writer`) and its headless
-review (:mod:`~vsg_sim.recording.review`).
+The run: options and plain-data results (:mod:`~vsg_sim.benchmark.config`), the protocol
+(:mod:`~vsg_sim.benchmark.protocol`), which pairs support which n
+(:mod:`~vsg_sim.benchmark.jobs`), what the planners may learn from the training split
+(:mod:`~vsg_sim.benchmark.priors`), the episodes of a pair through the one episode loop
+(:mod:`~vsg_sim.benchmark.episodes`) and :func:`run_benchmark`
+(:mod:`~vsg_sim.benchmark.runner`, on the runtime's executors and journal). The figures with
+bootstrap intervals (:mod:`~vsg_sim.benchmark.metrics`,
+:mod:`~vsg_sim.benchmark.summary`) and every output file, the Rerun recording included
+(:mod:`~vsg_sim.benchmark.report`).
 
 >>> from vsg_sim.benchmark import BenchmarkConfig, run_benchmark
 >>> doc = run_benchmark(BenchmarkConfig(max_pairs=8, n_values=(1, 2, 3), out="runs/quick"))
@@ -24,8 +25,7 @@ from vsg_sim.benchmark.config import (
     EpisodeResult,
     PairJob,
 )
-from vsg_sim.benchmark.episodes import WorkerContext, run_pair
-from vsg_sim.benchmark.executor import Executor, LocalExecutor, WorkerSpec
+from vsg_sim.benchmark.episodes import WorkerContext, WorkerSpec, run_pair
 from vsg_sim.benchmark.report import format_benchmark_summary
 from vsg_sim.benchmark.runner import run_benchmark
 from vsg_sim.benchmark.summary import summarise
@@ -37,8 +37,6 @@ __all__ = [
     "BenchmarkConfig",
     "BenchmarkError",
     "EpisodeResult",
-    "Executor",
-    "LocalExecutor",
     "PairJob",
     "WorkerContext",
     "WorkerSpec",

@@ -1,6 +1,6 @@
 """What a benchmark run is asked to do and what it produces, as plain data.
 
-:class:`BenchmarkConfig` holds every option (the CLI flags are generated from its defaults);
+:class:`BenchmarkConfig` holds every option (the CLI flags take their defaults from it);
 :class:`PairJob` is one unit of work (a reference -> rescan pair and the n values it supports);
 :class:`EpisodeResult` is one planner on one (pair, n) trial. Jobs and results are plain,
 picklable dataclasses so that any executor (local processes today, Ray or a journal later) can
@@ -15,7 +15,8 @@ from typing import Any
 
 from vsg_sim.benchmark.protocol import PROTOCOLS, Protocol
 from vsg_sim.data.scene import SPLITS, Split
-from vsg_sim.data.taxonomy import suggest
+from vsg_sim.planners import UnknownPlannerError, planner_class
+from vsg_sim.planners.needs import Need
 
 DEFAULT_PLANNERS = (
     "coverage",
@@ -27,26 +28,10 @@ DEFAULT_PLANNERS = (
     "expected_distance_true_prob",
     "oracle",
 )
-#: Planners fed DeltaVSG's predictions.
-MODEL_PLANNERS = frozenset({"vsg", "expected_distance", "adaptive", "adaptive_activity", "ppo"})
-#: Planners defined outside ``planners/`` (they need the learning stack): name -> the module
-#: whose import registers them (``vsg_sim.planners.register_planner``). The benchmark's one hook.
-EXTERNAL_PLANNERS = {"ppo": "vsg_sim.rl.planner"}
-#: Planners that read ground truth (marked ``*`` in every table and figure).
-GROUND_TRUTH_PLANNERS = frozenset({"oracle", "vsg_true_prob", "expected_distance_true_prob"})
 #: The project's own planner, compared with VSG-Planner in the summary.
 OWN_PLANNER = "adaptive"
 QUICK_PAIRS = 8
 QUICK_N = (1, 2, 3)
-
-
-def load_external_planners(names: tuple[str, ...] | list[str]) -> None:
-    """Import the modules of the :data:`EXTERNAL_PLANNERS` among ``names`` (registers them)."""
-    import importlib
-
-    for name in names:
-        if name in EXTERNAL_PLANNERS:
-            importlib.import_module(EXTERNAL_PLANNERS[name])
 
 
 class BenchmarkError(ValueError):
@@ -55,7 +40,10 @@ class BenchmarkError(ValueError):
 
 @dataclass(frozen=True)
 class BenchmarkConfig:
-    """Every option of the benchmark (the CLI flags are generated from these defaults).
+    """Every option of the benchmark (the CLI flags take their defaults from these fields).
+
+    What each planner reads is declared on its class (:mod:`vsg_sim.planners.needs`); the run
+    loads the model only when a planner needs one.
 
     Attributes:
         data: 3RScan-format data set root (``None``: the embedded synthetic data set).
@@ -65,6 +53,7 @@ class BenchmarkConfig:
         seed: the one seed: start poses, planners' generators, bootstrap.
         workers: parallel processes (each holds its own env and model).
         checkpoint: DeltaVSG checkpoint (``None``: the shipped model).
+        policy: the learned policy of planners that need one (``ppo``; ``None``: shipped).
         max_pairs: use only the first pairs of a seeded shuffle (``None``: all).
         record_pairs: pairs written to the Rerun recording.
         out: output folder.
@@ -79,21 +68,20 @@ class BenchmarkConfig:
     seed: int = 0
     workers: int = 1
     checkpoint: Path | None = None
+    policy: Path | None = None
     max_pairs: int | None = None
     record_pairs: int = 8
     out: Path = Path("runs/benchmark")
     protocol: Protocol = PROTOCOLS["default"]
 
     def __post_init__(self) -> None:
-        from vsg_sim.planners import available_planners
-
-        load_external_planners(self.planners)
-        known = tuple(sorted(set(available_planners()) | set(EXTERNAL_PLANNERS)))
         if not self.planners:
             raise BenchmarkError("give at least one planner")
         for p in self.planners:
-            if p not in known:
-                raise BenchmarkError(suggest(p, known, "planner"))
+            try:
+                planner_class(p)
+            except UnknownPlannerError as exc:
+                raise BenchmarkError(str(exc)) from None
         if len(set(self.planners)) != len(self.planners):
             raise BenchmarkError(f"planners listed twice: {list(self.planners)}")
         if not self.n_values or any(not isinstance(n, int) or n < 1 for n in self.n_values):
@@ -110,16 +98,23 @@ class BenchmarkConfig:
             raise BenchmarkError(f"record_pairs must be >= 0, got {self.record_pairs}")
         object.__setattr__(self, "n_values", tuple(sorted(set(self.n_values))))
 
+    def needs(self, need: Need) -> bool:
+        """Some planner of the run declares ``need``."""
+        return any(need in planner_class(p).needs for p in self.planners)
+
 
 @dataclass(frozen=True)
 class PairJob:
-    """One reference -> rescan pair and the n values it supports (one unit of work)."""
+    """One reference -> rescan pair and the n values it supports (one unit of work).
+
+    ``record``: the recording shows the pair, so its episodes keep their trajectories."""
 
     index: int
     scene_id: str
     prior_id: str
     realised_id: str
     n_values: tuple[int, ...]
+    record: bool = False
 
 
 @dataclass
@@ -148,6 +143,7 @@ def config_to_json(config: BenchmarkConfig, root: str) -> dict[str, Any]:
     d["data"] = root
     d["out"] = str(config.out)
     d["checkpoint"] = str(config.checkpoint) if config.checkpoint else "shipped default"
+    d["policy"] = str(config.policy) if config.policy else "shipped default"
     d["protocol"]["changes"] = list(config.protocol.changes)
     d["protocol"]["preset"] = protocol_preset(config.protocol)
     return d

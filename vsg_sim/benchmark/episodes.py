@@ -1,30 +1,26 @@
-"""The episode loop: one planner on one (pair, n) trial in the simulated robot.
+"""The benchmark's episodes: every planner on every (pair, n) trial of a job, in the robot.
 
 :class:`WorkerContext` is everything one process needs and builds once (the env, the DeltaVSG
 predictor, the generator's ground truth, the class rates); :func:`run_pair` runs every
 (n, planner) episode of one :class:`~vsg_sim.benchmark.config.PairJob` in it and returns plain
-:class:`~vsg_sim.benchmark.config.EpisodeResult` records. Nothing here knows how jobs are
-distributed (see :mod:`vsg_sim.benchmark.executor`).
+:class:`~vsg_sim.benchmark.config.EpisodeResult` records. Each episode is the one loop,
+:func:`vsg_sim.planners.episode.run_episode`: the protocol decides the inspector (the env
+driving and sensing, or the map's geometry), what a leg is charged, and which changes count;
+the planner's needs are met by :meth:`WorkerContext.supply`. Nothing here knows how jobs are
+distributed (:mod:`vsg_sim.runtime.executor`).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from vsg_sim.benchmark.config import (
-    MODEL_PLANNERS,
-    BenchmarkConfig,
-    BenchmarkError,
-    EpisodeResult,
-    PairJob,
-    load_external_planners,
-)
+from vsg_sim.benchmark.config import BenchmarkConfig, BenchmarkError, EpisodeResult, PairJob
 from vsg_sim.benchmark.protocol import (
     UNREACHABLE_COST,
     counted_changes,
@@ -33,12 +29,27 @@ from vsg_sim.benchmark.protocol import (
     target_centroid_matrix,
 )
 from vsg_sim.data.labels import pair_labels
-
-if TYPE_CHECKING:
-    from vsg_sim.planners import PlanningProblem
+from vsg_sim.data.scene import Dataset
+from vsg_sim.envs.inspection import EnvInspector, planning_problem
+from vsg_sim.planners import MatrixInspector, Need, prepare_planner, run_episode
+from vsg_sim.planners.episode import Inspector
+from vsg_sim.planners.tsp import TspConfig
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
+
+__all__ = [
+    "Loaded",
+    "PairData",
+    "WorkerContext",
+    "WorkerSpec",
+    "episode_seed",
+    "load_inputs",
+    "open_context",
+    "run_pair",
+    "run_trial_episode",
+    "support_indices",
+]
 
 
 #: 3DSSG predicates that say an object rests on, in or at another (its support).
@@ -64,58 +75,110 @@ def episode_seed(config: BenchmarkConfig, job: PairJob, n: int) -> int:
     return config.seed * 1_000_003 + job.index * 101 + n
 
 
-class WorkerContext:
-    """Everything one process needs: the env, the model, the ground truth (built once).
+@dataclass(frozen=True)
+class Loaded:
+    """What a process loads once per run: the data set, the generator's truth, the model.
 
-    Args:
+    Attributes:
+        dataset: the data set (the whole set in the run's own process; a worker loads only
+            the split of the trials).
+        truth: the generator's :class:`~vsg_sim.synth.GeneratorTruth` (synthetic data), or
+            ``None`` (real data).
+        predictor: the DeltaVSG :class:`~vsg_sim.learning.prediction.Predictor`, or ``None``
+            when no planner of the run needs a model.
+    """
+
+    dataset: Dataset
+    truth: Any
+    predictor: Any
+
+    @property
+    def scan_transforms(self) -> dict[str, FloatArray]:
+        """Rescan -> reference transforms of the generator (short-form rescans have none in
+        ``3RScan.json``); empty for real data."""
+        return {t.rescan_id: t.transform for t in self.truth} if self.truth is not None else {}
+
+
+def load_inputs(
+    root: str, config: BenchmarkConfig, splits: tuple[str, ...] | None = None
+) -> Loaded:
+    """Load the data set (``splits`` only, default all), the truth and the model once."""
+    from vsg_sim.data.reader import load_dataset
+    from vsg_sim.learning.prediction import DEFAULT_CHECKPOINT, Predictor
+    from vsg_sim.synth import GROUND_TRUTH_FILE, load_ground_truth
+
+    predictor = None
+    if config.needs(Need.MODEL_PROBABILITIES):
+        checkpoint = config.checkpoint or DEFAULT_CHECKPOINT
+        try:
+            predictor = Predictor.from_checkpoint(checkpoint)
+        except Exception as exc:
+            raise BenchmarkError(f"cannot use checkpoint {checkpoint}: {exc}") from None
+    dataset = (
+        load_dataset(Path(root)) if splits is None else load_dataset(Path(root), splits=splits)
+    )
+    # the generator's true probabilities, on synthetic data only (a broken sidecar raises)
+    truth = load_ground_truth(root) if (Path(root) / GROUND_TRUTH_FILE).exists() else None
+    return Loaded(dataset, truth, predictor)
+
+
+@dataclass(frozen=True)
+class WorkerSpec:
+    """What a worker builds its context from (picklable: sent to every worker process).
+
+    Attributes:
         config: the run's options.
         root: the data set root (resolved).
         class_rates: (C, 3) per-class change rates of the training split.
-        activity_weights: (K,) the adaptive planner's activity prior (training split), or
-            ``None``.
+        activity_weights: (K,) the adaptive planner's activity prior, or ``None``.
+        loaded: the run's own loaded inputs, reused by a context built in the same process;
+            never pickled (a worker process loads its own).
     """
 
-    def __init__(
-        self,
-        config: BenchmarkConfig,
-        root: str,
-        class_rates: np.ndarray,
-        activity_weights: np.ndarray | None = None,
-    ) -> None:
-        import vsg_sim.envs  # noqa: F401  (registers the env)
-        from vsg_sim.envs.change_detection import VSGChangeDetectionEnv
-        from vsg_sim.learning.prediction import DEFAULT_CHECKPOINT, Predictor
-        from vsg_sim.synth import GROUND_TRUTH_FILE, load_ground_truth
+    config: BenchmarkConfig
+    root: str
+    class_rates: np.ndarray
+    activity_weights: np.ndarray | None = None
+    loaded: Loaded | None = field(default=None, compare=False, repr=False)
 
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state["loaded"] = None  # the data set and the model stay in this process
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+
+
+class WorkerContext:
+    """Everything one process needs for the run's episodes: the env, the model, the truth.
+
+    Args:
+        spec: the run's spec; its ``loaded`` inputs are used when present, else the split
+            of the trials, the truth and the model are loaded here.
+    """
+
+    def __init__(self, spec: WorkerSpec) -> None:
+        from vsg_sim.envs.change_detection import VSGChangeDetectionEnv
+
+        config = spec.config
+        loaded = spec.loaded or load_inputs(spec.root, config, splits=(config.split,))
         self.config = config
         self.protocol = config.protocol
-        # the env reads its split of the folder and the synthetic sidecar's scan transforms
-        extra: dict[str, Any] = {}
-        if config.protocol.sensing == "viewpoint":
-            extra["sensing"] = "viewpoint"
-        try:
-            self.env = VSGChangeDetectionEnv(
-                root, split=config.split, max_objects=256, cache_size=0, **extra
-            )
-        except TypeError as exc:  # an env without the option
-            raise BenchmarkError(
-                f"sensing 'viewpoint' needs the env's EnvConfig(sensing='viewpoint'): {exc}"
-            ) from None
-        self.dataset = self.env.dataset
-        self.predictor = (
-            Predictor.from_checkpoint(config.checkpoint or DEFAULT_CHECKPOINT)
-            if MODEL_PLANNERS & set(config.planners)
-            else None
+        self.env = VSGChangeDetectionEnv(
+            loaded.dataset,
+            split=config.split,
+            max_objects=256,
+            cache_size=0,
+            sensing="viewpoint" if config.protocol.sensing == "viewpoint" else "object",
+            scan_transforms=loaded.scan_transforms,
         )
-        # the generator's true probabilities, on synthetic data only (a broken sidecar raises)
-        self.truth: Any = (
-            load_ground_truth(root) if (Path(root) / GROUND_TRUTH_FILE).exists() else None
-        )
-        self.class_rates = counted_probabilities(class_rates, config.protocol)
-        self.activity_weights = activity_weights
-        self._transforms: dict[str, FloatArray] = (
-            {t.rescan_id: t.transform for t in self.truth} if self.truth is not None else {}
-        )
+        self.dataset = loaded.dataset
+        self.predictor = loaded.predictor
+        self.truth = loaded.truth
+        self.class_rates = counted_probabilities(spec.class_rates, config.protocol)
+        self.activity_weights = spec.activity_weights
+        self._transforms = loaded.scan_transforms
         self._predicted: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._pairs: dict[int, PairData] = {}
 
@@ -135,15 +198,46 @@ class WorkerContext:
             self._pairs[job.index] = _pair_data(self, job)
         return self._pairs[job.index]
 
-    def true_probabilities(self, job: PairJob, ids: np.ndarray) -> np.ndarray:
-        """(N, 3) the generator's true probabilities of the pair's objects ``ids``."""
+    def true_probabilities(self, job: PairJob, ids: np.ndarray) -> np.ndarray | None:
+        """(N, 3) the generator's true probabilities of the pair's objects ``ids`` (``None``
+        on real data)."""
         if self.truth is None:
-            raise BenchmarkError(
-                "vsg_true_prob needs the generator's ground truth (synthetic_ground_truth.json); "
-                "this data set has none: leave the planner out"
-            )
+            return None
         t = self.truth.pair(job.prior_id, job.realised_id)
         return np.asarray(t.probabilities)[np.searchsorted(t.instance_ids, ids)]
+
+    def supply(self, job: PairJob, data: PairData) -> Any:
+        """What meets each planner need on ``job`` (the env reset on it), in its counted form."""
+        ids = self.env.object_ids
+        protocol = self.protocol
+
+        def get(need: Need) -> Any:
+            if need is Need.MODEL_PROBABILITIES:
+                pid, p = self.predicted(job.prior_id)
+                return counted_probabilities(p[np.searchsorted(pid, ids)], protocol)
+            if need is Need.TRUE_PROBABILITIES:
+                true = self.true_probabilities(job, ids)
+                return None if true is None else counted_probabilities(true, protocol)
+            if need is Need.REALISED_CHANGES:  # what any planner could find
+                if protocol.sensing == "label":
+                    return data.counted.copy()
+                return data.counted & self.env.detectable_changes()
+            return {
+                Need.CLASS_RATES: self.class_rates,
+                Need.ACTIVITY_PRIOR: self.activity_weights,
+                Need.POLICY: self.config.policy,
+            }[need]
+
+        return get
+
+
+def open_context(spec: WorkerSpec) -> WorkerContext:
+    """The executor's set-up of a worker: one torch thread (many tiny graphs, several workers
+    on few cores: threads only contend), then the context."""
+    import torch
+
+    torch.set_num_threads(1)
+    return WorkerContext(spec)
 
 
 @dataclass(frozen=True)
@@ -186,12 +280,17 @@ def _pair_data(context: WorkerContext, job: PairJob) -> PairData:
 
 
 def run_pair(context: WorkerContext, job: PairJob) -> list[EpisodeResult]:
-    """Every (n, planner) episode of one pair, in the order n, then the config's planners."""
+    """Every (n, planner) episode of one pair, in the order n, then the config's planners.
+
+    Trajectories are kept only for the pairs the recording shows (``job.record``)."""
     out = []
     for n in job.n_values:
         seed = episode_seed(context.config, job, n)
         for planner in context.config.planners:
-            out.append(run_episode(context, job, n, planner, seed))
+            result = run_trial_episode(context, job, n, planner, seed)
+            if not job.record:
+                result.trajectory = []
+            out.append(result)
     return out
 
 
@@ -216,54 +315,10 @@ def planning_matrices(
     return plan, plan
 
 
-def env_planning_problem(
-    env: Any,
-    distances: FloatArray,
-    n: int,
-    change_probs: FloatArray | None,
-    seed: int,
-    supports: NDArray[np.int64] | None = None,
-) -> PlanningProblem:
-    """The :class:`~vsg_sim.planners.PlanningProblem` of the env's current episode.
-
-    Args:
-        env: a reset ``VSGChangeDetectionEnv`` (its objects, in action order, and prior scan).
-        distances: (N + 1, N + 1) what tours are planned on; row/column 0 the start.
-        change_probs: (N, 3) the planner's change probabilities, or None.
-        supports: (N,) support indices (see ``PlanningProblem``), or None.
-    """
-    from vsg_sim.planners import PlanningProblem
-
-    ids = env.object_ids
-    prior = env.prior_scan.objects
-    rows = np.searchsorted(prior.instance_ids, ids)
-    return PlanningProblem(
-        instance_ids=ids,
-        class_ids=prior.class_ids[rows],
-        centroids=prior.centroids[rows],
-        structural=np.zeros(len(ids), dtype=bool),
-        distances=distances,
-        n_changes=n,
-        change_probs=change_probs,
-        has_state=prior.has_state()[rows],
-        labels=tuple(prior.labels[int(r)] for r in rows),
-        rng=np.random.default_rng(seed),
-        supports=supports,
-    )
-
-
-def run_episode(
+def run_trial_episode(
     context: WorkerContext, job: PairJob, n: int, planner_name: str, seed: int
 ) -> EpisodeResult:
-    """One planner on trial (pair, n), from the start pose drawn by ``seed``.
-
-    The loop asks the planner for a target, inspects it as the protocol says (the env drives
-    and senses, or the labels are read), charges the leg, and tells the planner whether the
-    inspection found a change that counts (for every object sensed), until n were found.
-    """
-    from vsg_sim.planners import GroundTruth, Observation, make_planner
-    from vsg_sim.planners.tsp import TspConfig
-
+    """One planner on trial (pair, n), from the start pose drawn by ``seed``."""
     t0 = time.perf_counter()
     env = context.env
     protocol = context.protocol
@@ -273,79 +328,26 @@ def run_episode(
         options={"scene_id": job.scene_id, "pair": (job.prior_id, job.realised_id), "n": None},
     )
     data = context.pair_data(job)
-    ids = env.object_ids
     start_xy = np.asarray(env.robot_pose[:2], dtype=np.float64)
-    dist, charge = planning_matrices(context, data, start_xy)
-    kwargs: dict[str, Any] = {}
-    probs = None
-    if planner_name in MODEL_PLANNERS:
-        pid, p = context.predicted(job.prior_id)
-        probs = counted_probabilities(p[np.searchsorted(pid, ids)], protocol)
-    if planner_name == "adaptive_activity":
-        kwargs["activity_weights"] = context.activity_weights
-    elif planner_name == "class_prior":
-        kwargs["class_rates"] = context.class_rates
-    true_probs = None
-    if planner_name in ("vsg_true_prob", "expected_distance_true_prob"):
-        true_probs = counted_probabilities(context.true_probabilities(job, ids), protocol)
-    problem = env_planning_problem(env, dist, n, probs, seed, supports=data.supports)
-    load_external_planners((planner_name,))  # spawned workers import the hook themselves
+    plan, charge = planning_matrices(context, data, start_xy)
+    base = planning_problem(env, plan, n, seed, supports=data.supports)
     # reproducible tours: the same seed gives the same numbers on any machine
-    planner = make_planner(
-        planner_name, tsp_config=TspConfig(deterministic=True, seed=seed), **kwargs
+    planner, problem, realised = prepare_planner(
+        planner_name,
+        base,
+        context.supply(job, data),
+        tsp_config=TspConfig(deterministic=True, seed=seed),
     )
-    if planner.reads_ground_truth:
-        findable = data.counted.copy()
-        if protocol.sensing != "label":
-            findable &= env.detectable_changes()
-        planner.reset(problem, ground_truth=GroundTruth(changed=findable, true_probs=true_probs))
-    else:
-        planner.reset(problem)
-    inspect = _EnvInspector(env, data) if protocol.steps_env else None
-    points = _trajectory_points(env, protocol.metric, start_xy, data)
-    visited = np.zeros(len(ids), dtype=bool)
-    changed = np.zeros(len(ids), dtype=bool)
-    node = 0
-    to_change: list[float] = []
-    traj: list[tuple[float, float, float]] = [] if inspect else [points[0]]
-    steps = sim_steps = false = 0
-    total = 0.0
-    success = False
-    while True:
-        obs = Observation(node, visited, changed, total)
-        target = planner.next_target(obs)
-        if target is None:
-            break
-        target = int(target)
-        steps += 1
-        ended = False
-        if inspect is not None:
-            leg, sensed, ended = inspect.step(target)
-            traj.extend(inspect.trajectory)
-            sim_steps, false = inspect.sim_steps, inspect.false_detections
-            if protocol.sensing == "label":  # the base drove; the labels say what changed
-                sensed, false = [(target, True)], 0
-        else:
-            leg, sensed = 0.0, [(target, True)]
-            traj.append(points[target + 1])
-        if charge is not None:
-            leg = float(charge[node, target + 1])
-        total += leg
-        visited = visited.copy()
-        changed = changed.copy()
-        for j, reported in sensed:
-            visited[j] = True
-            # a found change: reported by the sensor (or read from the labels) AND of a kind
-            # that counts (the labels say which kind it is)
-            if reported and data.counted[j] and not changed[j]:
-                changed[j] = True
-                to_change.append(total)
-        node = target + 1
-        if len(to_change) >= n:
-            success = True
-            break
-        if ended:
-            break
+    inspector: Inspector
+    if protocol.steps_env:
+        inspector = env_inspector = EnvInspector(env, reveal_labels=protocol.sensing == "label")
+    else:  # nothing drives: the labels say what changed, the protocol's geometry what it cost
+        points = _trajectory_points(env, protocol.metric, start_xy, data)
+        inspector = MatrixInspector(plan, np.ones(len(env.object_ids), dtype=bool), points)
+        env_inspector = None
+    trace = run_episode(
+        planner, problem, inspector, realised=realised, counts=data.counted, charge=charge
+    )
     return EpisodeResult(
         pair=job.index,
         scene_id=job.scene_id,
@@ -353,14 +355,14 @@ def run_episode(
         realised_id=job.realised_id,
         n=n,
         planner=planner_name,
-        success=success,
-        distance=total,
-        distance_to_change=to_change,
-        steps=steps,
-        false_detections=false,
-        sim_steps=sim_steps,
+        success=trace.success,
+        distance=trace.distance,
+        distance_to_change=trace.distance_to_change,
+        steps=trace.steps,
+        false_detections=env_inspector.false_detections if env_inspector else 0,
+        sim_steps=env_inspector.sim_steps if env_inspector else 0,
         wall_s=time.perf_counter() - t0,
-        trajectory=traj,
+        trajectory=trace.trajectory,
     )
 
 
@@ -376,24 +378,3 @@ def _trajectory_points(
         xy = prior.centroids[np.searchsorted(prior.instance_ids, env.object_ids), :2]
     pts = np.vstack([start_xy[None, :2], xy])
     return [(float(x), float(y), 0.0) for x, y in pts]
-
-
-class _EnvInspector:
-    """Drives the MuJoCo base to an object's viewpoint and reports what the sensor said."""
-
-    def __init__(self, env: Any, data: PairData) -> None:
-        self.env = env
-        self.data = data
-        self.trajectory: tuple[tuple[float, float, float], ...] = ()
-        self.sim_steps = 0
-        self.false_detections = 0
-
-    def step(self, target: int) -> tuple[float, list[tuple[int, bool]], bool]:
-        """(metres driven, [(object, sensor reported a change)], the env episode ended)."""
-        _, _, terminated, truncated, info = self.env.step(target)
-        self.trajectory = tuple(info["trajectory"])
-        self.sim_steps = int(info["total_sim_steps"])
-        self.false_detections = int(info["false_detections"])
-        readings = info.get("sensed") or ((target, info["reading"]),)
-        sensed = [(int(j), bool(r.changed)) for j, r in readings]
-        return float(info["distance"]), sensed, bool(terminated or truncated)

@@ -10,7 +10,8 @@ measures that in a probe env; :func:`plan_jobs` turns the counts into
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -32,7 +33,8 @@ def plan_jobs(
     ``inspectable(scene, prior_id, realised_id)`` gives the number of the pair's DETECTABLE
     changes (changed objects the noiseless sensor sees from their viewpoints); a pair supports
     n when it has at least n of them. Job indices count every pair of the split in order, so
-    they (and the episode seeds derived from them) do not depend on ``max_pairs``.
+    they (and the episode seeds derived from them) do not depend on ``max_pairs``. The first
+    ``config.record_pairs`` jobs are the ones the recording shows (``record``).
     """
     jobs = []
     k = 0
@@ -47,15 +49,24 @@ def plan_jobs(
         rng = np.random.default_rng(config.seed)
         keep = np.sort(rng.permutation(len(jobs))[: config.max_pairs])
         jobs = [jobs[int(i)] for i in keep]
-    return jobs
+    return [replace(j, record=k < config.record_pairs) for k, j in enumerate(jobs)]
 
 
-def detectable_change_counter(root: str, config: BenchmarkConfig) -> ChangeCounter:
-    """A counter of findable changes that count, backed by one probe env on the split."""
+def detectable_change_counter(
+    dataset: Dataset, scan_transforms: Mapping[str, Any], config: BenchmarkConfig
+) -> ChangeCounter:
+    """A counter of findable changes that count, backed by one probe env on the split (of the
+    run's loaded data set)."""
     from vsg_sim.envs.change_detection import EpisodeError, VSGChangeDetectionEnv
 
     protocol = config.protocol
-    probe = VSGChangeDetectionEnv(root, split=config.split, max_objects=256, cache_size=0)
+    probe = VSGChangeDetectionEnv(
+        dataset,
+        split=config.split,
+        max_objects=256,
+        cache_size=0,
+        scan_transforms=scan_transforms,
+    )
 
     def inspectable(scene: Any, prior_id: str, realised_id: str) -> int:
         rows, changed = probe.true_changes(scene, prior_id, realised_id)

@@ -21,7 +21,6 @@ from typing import Any
 import numpy as np
 
 from vsg_sim.benchmark.config import (
-    GROUND_TRUTH_PLANNERS,
     OWN_PLANNER,
     BenchmarkConfig,
     EpisodeResult,
@@ -33,9 +32,19 @@ from vsg_sim.data.labels import pair_labels
 from vsg_sim.data.scene import Dataset
 from vsg_sim.runtime.guarded import check_free_space, write_in_child
 
+#: The files a run writes into its folder (with the runtime's journal and manifest).
+OUTPUT_FILES = ("results.json", "episodes.csv", "summary.md", "distance_to_n.png", "benchmark.rrd")
+
+
+def _reads_truth(p: str) -> bool:
+    from vsg_sim.planners import planner_class
+
+    return planner_class(p).reads_ground_truth
+
 
 def _label(p: str) -> str:
-    return f"{p}*" if p in GROUND_TRUTH_PLANNERS else p
+    """The planner's registry name, marked ``*`` when it reads ground truth (tables)."""
+    return f"{p}*" if _reads_truth(p) else p
 
 
 def _pct(x: float) -> str:
@@ -180,7 +189,7 @@ def plot_distance_to_n(summary: dict[str, Any], config: BenchmarkConfig) -> byte
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from vsg_sim.planners.palette import planner_colour
+    from vsg_sim.planners import planner_class, planner_colour
 
     fig, ax = plt.subplots(figsize=(7.5, 4.8), dpi=120)
     trials: dict[int, int] = {}
@@ -197,8 +206,9 @@ def plot_distance_to_n(summary: dict[str, Any], config: BenchmarkConfig) -> byte
         lo = np.array([r[1]["q25"] for r in rows])
         hi = np.array([r[1]["q75"] for r in rows])
         colour = planner_colour(p)
-        style = "--" if p in GROUND_TRUTH_PLANNERS else "-"
-        ax.plot(n, med, style, marker="o", linewidth=2, color=colour, label=_label(p))
+        style = "--" if _reads_truth(p) else "-"
+        label = f"{p}: {planner_class(p).display_name()}"
+        ax.plot(n, med, style, marker="o", linewidth=2, color=colour, label=label)
         ax.fill_between(n, lo, hi, color=colour, alpha=0.12, linewidth=0)
     ticks = sorted(trials)
     ax.set_xticks(ticks, [f"{n}\n({trials[n]})" for n in ticks])

@@ -1,9 +1,12 @@
 """Compare the PPO policy with a random valid policy, Coverage and ``expected_distance``.
 
 Every planner runs the same seeded episodes (the env reset with the same seed gives the same
-pair and start pose) in the simulated robot, as the benchmark runs them: the planner sees the
-prior map's arrays (``distance_matrix()``, classes, states, the shipped model's predictions),
-the env drives and senses. An episode is kept only when at least ``n`` of its changes are
+pair and start pose) in the simulated robot, through the one episode loop
+(:func:`vsg_sim.planners.episode.run_episode` with the env's
+:class:`~vsg_sim.envs.inspection.EnvInspector`), as the benchmark runs them: the planner sees
+the prior map's arrays (``distance_matrix()``, classes, states) and what its class needs (the
+env's model predictions, the policy, or, for the oracle, the detectable changes), the env
+drives and senses, and a change counts when the sensor reports one that truly happened. An episode is kept only when at least ``n`` of its changes are
 detectable from their viewpoints (what any planner could find); otherwise the next seed is
 tried. Reported per planner: mean / median distance to find ``n`` changes, success rate, and
 against ``ppo`` the paired mean difference with a 95% t-interval and how often ``ppo`` drove
@@ -18,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-#: Planners of the comparison; names from the planner registry plus ``ppo`` and ``random``.
+#: Planners of the comparison (planner registry names).
 DEFAULT_PLANNERS = ("ppo", "random", "coverage", "expected_distance")
 
 
@@ -66,44 +69,44 @@ class Episode:
     success: dict[str, bool] = field(default_factory=dict)
 
 
-def make_planner_by_name(name: str, policy: str | None, seed: int) -> Any:
-    """A planner of the comparison (``ppo``, ``random`` or any registry planner)."""
-    from vsg_sim.planners import make_planner
+def _supply(env: Any, policy: str | None) -> Any:
+    """What meets each planner need in the env's current episode (``None``: not here)."""
+    from vsg_sim.planners import Need
+
+    def get(need: Need) -> Any:
+        if need is Need.MODEL_PROBABILITIES:
+            return env.variability
+        if need is Need.POLICY:
+            return policy
+        if need is Need.REALISED_CHANGES:
+            return env.detectable_changes()
+        return None  # no true probabilities, class rates or activity prior in this comparison
+
+    return get
+
+
+def run_planner_episode(
+    env: Any, name: str, seed: int, n: int, policy: str | None = None
+) -> tuple[float, bool]:
+    """Reset ``env`` with ``seed`` and run planner ``name`` through the episode loop until
+    ``n`` true changes were found, the planner stops or the env ends the episode; (metres
+    driven, ``n`` changes found)."""
+    from vsg_sim.envs.inspection import EnvInspector, planning_problem
+    from vsg_sim.planners import prepare_planner, run_episode
     from vsg_sim.planners.tsp import TspConfig
-    from vsg_sim.rl.planner import DEFAULT_POLICY, PPOPlanner, RandomValidPlanner
 
-    if name == "ppo":
-        return PPOPlanner(policy or DEFAULT_POLICY)
-    if name == "random":
-        return RandomValidPlanner()
-    return make_planner(name, tsp_config=TspConfig(deterministic=True, seed=seed))
-
-
-def run_planner_episode(env: Any, planner: Any, seed: int, n: int) -> tuple[float, bool]:
-    """Reset ``env`` with ``seed`` and let ``planner`` choose until the env ends the episode
-    or the planner stops; (metres driven, ``n`` changes found)."""
-    from vsg_sim.benchmark.episodes import env_planning_problem
-    from vsg_sim.planners import Observation
-
-    env.reset(seed=seed, options={"n": n})
+    _, info = env.reset(seed=seed, options={"n": n})
     dist = env.distance_matrix()
     dist = np.where(np.isfinite(dist), dist, 1e4)  # as the benchmark does
-    problem = env_planning_problem(env, dist, n, env.variability, seed)
-    planner.reset(problem)
-    obs = Observation.initial(len(problem.instance_ids))
-    total, success = 0.0, False
-    while (target := planner.next_target(obs)) is not None:
-        _, _, terminated, truncated, info = env.step(int(target))
-        total = float(info["total_distance"])
-        obs = obs.after_visit(
-            int(target), changed=bool(info["reading"].changed), distance=float(info["distance"])
-        )
-        if terminated:
-            success = True
-            break
-        if truncated:
-            break
-    return total, success
+    base = planning_problem(env, dist, n, seed)
+    planner, problem, realised = prepare_planner(
+        name, base, _supply(env, policy), tsp_config=TspConfig(deterministic=True, seed=seed)
+    )
+    _, truly_changed = env.true_changes(env.scene, info["prior_id"], info["realised_id"])
+    trace = run_episode(
+        planner, problem, EnvInspector(env), realised=realised, counts=truly_changed
+    )
+    return trace.distance, trace.success
 
 
 def paired_interval(diff: np.ndarray) -> tuple[float, float, float]:
@@ -132,9 +135,12 @@ def evaluate_policies(config: EvalConfig, progress: bool = True) -> dict[str, An
         cache_size=4,
         invalid_action="raise",
     )
-    planners = {
-        name: make_planner_by_name(name, config.policy, config.seed) for name in config.planners
-    }
+    from vsg_sim.planners import Need, planner_class
+    from vsg_sim.rl.planner import DEFAULT_POLICY, load_policy
+
+    for name in config.planners:  # an unknown planner or a bad policy fails before any episode
+        if Need.POLICY in planner_class(name).needs:
+            load_policy(config.policy or DEFAULT_POLICY)
     kept: list[Episode] = []
     bar = tqdm(total=config.episodes, desc="evaluate", unit="episode", disable=not progress)
     seed = config.seed
@@ -147,9 +153,9 @@ def evaluate_policies(config: EvalConfig, progress: bool = True) -> dict[str, An
         _, info = env.reset(seed=seed, options={"n": config.n})
         if int(env.detectable_changes().sum()) >= config.n:
             ep = Episode(seed, info["prior_id"], info["realised_id"])
-            for name, planner in planners.items():
+            for name in config.planners:
                 ep.distance[name], ep.success[name] = run_planner_episode(
-                    env, planner, seed, config.n
+                    env, name, seed, config.n, config.policy
                 )
             kept.append(ep)
             bar.update()

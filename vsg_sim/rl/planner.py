@@ -1,13 +1,16 @@
-"""The trained policy as a planner (``ppo``), and a random valid policy to compare it with.
+"""The trained policy as a planner, ``ppo``.
 
 :class:`PPOPlanner` rebuilds the env's flat observation rows from the planner's arrays alone
 (:func:`vsg_sim.envs.observation.flat_object_features`: the same function the env uses), runs the
 object-set network and takes the best unvisited object. It needs torch only (the weights are
-a plain ``state_dict``); the benchmark reaches it through :func:`register_with_benchmark`.
+a plain ``state_dict``). The planner registry lists it by import path
+(``"vsg_sim.rl.planner:PPOPlanner"``), so the benchmark and every worker process find it
+without importing this package first.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 from pathlib import Path
 from typing import Any
@@ -17,8 +20,8 @@ import numpy as np
 from vsg_sim.data.assets import ASSETS_DIR
 from vsg_sim.data.taxonomy import Taxonomy, default_taxonomy
 from vsg_sim.envs.observation import ClassTables, flat_feature_names, flat_object_features
-from vsg_sim.planners.base import GroundTruth, Observation, Planner, PlanningProblem
-from vsg_sim.planners.registry import register_planner
+from vsg_sim.planners.base import Observation, Planner, PlanningProblem, RealisedChanges
+from vsg_sim.planners.needs import Need
 from vsg_sim.planners.tsp import TspConfig
 from vsg_sim.rl.training import POLICY_FORMAT
 
@@ -32,7 +35,26 @@ class PolicyError(ValueError):
 
 def load_policy(path: Path | str = DEFAULT_POLICY) -> Any:
     """The :class:`~vsg_sim.rl.policy.ObjectSetNetwork` of ``path`` (its card ``.json`` beside
-    it, as :func:`~vsg_sim.rl.training.train_ppo` writes them), in eval mode."""
+    it, as :func:`~vsg_sim.rl.training.train_ppo` writes them), in eval mode.
+
+    A planner is built per episode: the network of an unchanged file is loaded once per
+    process (keyed by the path, sizes and modification times of it and its card) and shared
+    (it is only evaluated)."""
+    path = Path(path)
+    stamp = tuple(_stamp(f) for f in (path, path.with_suffix(".json")))
+    return _load_policy(path, stamp)
+
+
+def _stamp(path: Path) -> tuple[str, int, int]:
+    try:
+        st = path.stat()
+        return str(path.resolve()), st.st_size, st.st_mtime_ns
+    except OSError:
+        return str(path), -1, -1
+
+
+@functools.lru_cache(maxsize=4)
+def _load_policy(path: Path, stamp: tuple[tuple[str, int, int], ...]) -> Any:
     import torch
 
     from vsg_sim.rl.policy import ObjectSetNetwork
@@ -79,34 +101,34 @@ class PPOPlanner(Planner):
     Uses the predictions (``problem.change_probs``) when the policy was trained with them.
 
     Args:
-        policy: a ``policy.pt`` written by training (default: the shipped one).
-        tsp_config: accepted for the benchmark's uniform call, unused.
+        policy: a ``policy.pt`` written by training (``None``: the shipped one).
+        tsp_config: accepted for the runners' uniform call, unused.
         taxonomy: for the class encoding (default taxonomy).
+        network: an :class:`~vsg_sim.rl.policy.ObjectSetNetwork` instead of a file.
     """
 
     name = "ppo"
+    label = "MaskablePPO policy"
+    colour = "#9467bd"  # purple
+    needs = frozenset({Need.MODEL_PROBABILITIES, Need.POLICY})
 
     def __init__(
         self,
-        policy: Path | str = DEFAULT_POLICY,
+        policy: Path | str | None = None,
         tsp_config: TspConfig | None = None,
         taxonomy: Taxonomy | None = None,
         network: Any = None,
     ) -> None:
         super().__init__()
-        self.network = network if network is not None else load_policy(policy)
+        self.network = network if network is not None else load_policy(policy or DEFAULT_POLICY)
         self.tables = ClassTables.of(taxonomy or default_taxonomy())
 
     @property
     def needs_predictions(self) -> bool:
         return bool(self.network.with_variability)
 
-    def _reset(self, problem: PlanningProblem, ground_truth: GroundTruth | None) -> None:
-        if self.needs_predictions and problem.change_probs is None:
-            raise ValueError(
-                "planner 'ppo': this policy was trained with predicted variability; "
-                "the problem carries no change_probs"
-            )
+    def _reset(self, problem: PlanningProblem, realised: RealisedChanges | None) -> None:
+        pass  # reset() checked the predictions (the policy's observation rows need them)
 
     def scores(self, observation: Observation) -> np.ndarray:
         """(N,) the network's logits for every object (before masking)."""
@@ -139,25 +161,4 @@ class PPOPlanner(Planner):
         return int(np.argmax(scores))
 
 
-class RandomValidPlanner(Planner):
-    """Uniformly random among the objects not yet visited (``problem.rng``): the floor."""
-
-    name = "random"
-
-    def __init__(self, tsp_config: TspConfig | None = None) -> None:
-        super().__init__()
-
-    def _reset(self, problem: PlanningProblem, ground_truth: GroundTruth | None) -> None:
-        self._rng = problem.rng
-
-    def _next_target(self, observation: Observation) -> int | None:
-        allowed = np.flatnonzero(~observation.visited & ~self.problem.structural)
-        if len(allowed) == 0:
-            return None
-        return int(self._rng.choice(allowed))
-
-
-# importing this module is the benchmark's hook (vsg_sim.benchmark.config.EXTERNAL_PLANNERS)
-register_planner(PPOPlanner)
-
-__all__ = ["DEFAULT_POLICY", "PPOPlanner", "PolicyError", "RandomValidPlanner", "load_policy"]
+__all__ = ["DEFAULT_POLICY", "PPOPlanner", "PolicyError", "load_policy"]

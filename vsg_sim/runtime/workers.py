@@ -52,8 +52,44 @@ class WorkerInfo:
         return WorkerInfo(str(d["host"]), int(d["pid"]), float(d["peak_rss_mb"]))
 
 
-def peak_rss_mb(who: int = resource.RUSAGE_SELF) -> float:
-    """Peak resident memory of this process (or its finished children), MB."""
+def peak_rss_mb(with_children: bool = False) -> float:
+    """Peak resident memory of this process, MB: the one measure every report uses.
+
+    Linux: the RSS high-water mark ``VmHWM`` (since the process started, or since the last
+    :func:`reset_peak_rss`); elsewhere ``getrusage``'s ``ru_maxrss``. ``with_children`` adds
+    the largest finished child process's peak (``RUSAGE_CHILDREN``): what a run with a process
+    pool needed at most, the parent and its largest worker together.
+    """
+    own = _vm_hwm_mb()
+    if own is None:
+        own = _maxrss_mb(resource.RUSAGE_SELF)
+    return own + (_maxrss_mb(resource.RUSAGE_CHILDREN) if with_children else 0.0)
+
+
+def reset_peak_rss() -> bool:
+    """Reset this process's RSS high-water mark (Linux ``/proc/self/clear_refs``), so that
+    :func:`peak_rss_mb` measures one phase (a training run) of a long process; False where
+    that is not possible (the peak then covers the process's life)."""
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+        return True
+    except OSError:
+        return False
+
+
+def _vm_hwm_mb() -> float | None:
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return None
+
+
+def _maxrss_mb(who: int) -> float:
     kb = resource.getrusage(who).ru_maxrss
     return kb / 1024.0 / (1024.0 if sys.platform == "darwin" else 1.0)  # macOS reports bytes
 
@@ -76,14 +112,24 @@ def summarise_workers(infos: Iterable[WorkerInfo]) -> list[dict[str, Any]]:
     return sorted(by_worker.values(), key=lambda e: (e["host"], e["pid"]))
 
 
+def set_parent_death_signal(sig: int) -> bool:
+    """Ask the kernel to send ``sig`` to this process when its parent dies (Linux
+    ``prctl(PR_SET_PDEATHSIG)``, even after a ``kill -9`` of the parent); False elsewhere.
+
+    Safe in a child between ``fork`` and ``exec`` (``subprocess``'s ``preexec_fn``): the
+    setting survives the ``exec``."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return int(libc.prctl(_PR_SET_PDEATHSIG, int(sig), 0, 0, 0)) == 0
+    except (OSError, AttributeError):
+        return False
+
+
 def die_with_parent(parent_pid: int, poll_s: float = 0.5) -> None:
     """End this process when ``parent_pid`` (its parent) ends, however it ends."""
-    if sys.platform.startswith("linux"):
-        try:
-            libc = ctypes.CDLL(None, use_errno=True)
-            libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
-        except (OSError, AttributeError):  # no prctl: the polling thread below still works
-            pass
+    set_parent_death_signal(signal.SIGKILL)  # where it fails, the polling thread still works
     if os.getppid() != parent_pid:  # the parent died before the prctl took effect
         os._exit(1)
 

@@ -1,12 +1,11 @@
-"""The run journal: one JSON line per finished pair, appended and fsync'ed as pairs finish.
+"""The run journal: one JSON line per finished task, appended and fsync'ed as tasks finish.
 
-Line 1 is the header: the journal's format, the run's :func:`config_fingerprint` (a hash over
-every option that changes the results, the data set's index file and the checkpoint's bytes)
-with the options themselves, and the planned jobs. Each later line is one finished pair: its
-episodes with full-precision floats (and the driven trajectories of the pairs the recording
-shows) and the worker that ran it. The runner builds its results from these records whether a
-pair ran now or in an interrupted run, so a resumed run gives exactly the figures of an
-uninterrupted one.
+Line 1 is the header: the journal format, the job (``benchmark``, ``experiments``, a study),
+the run's fingerprint (:func:`fingerprint`: a hash over every option that changes the results,
+with the options themselves) and the planned tasks. Each later line is one finished task: its
+key, its result as the job encoded it (floats at full precision), the worker that ran it and
+its seconds. A job builds its outputs from these records whether a task ran now or in an
+interrupted run, so a resumed run gives exactly the figures of an uninterrupted one.
 
 Reading tolerates what a kill leaves: a last line without its newline is dropped (and cut off
 before the next append); any other unreadable line is an error naming the file and line.
@@ -18,121 +17,110 @@ import hashlib
 import json
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from vsg_sim.benchmark.config import (
-    MODEL_PLANNERS,
-    BenchmarkConfig,
-    BenchmarkError,
-    EpisodeResult,
-    PairJob,
-)
 from vsg_sim.data.fileio import OutputError, fsync_dir
-from vsg_sim.runtime import WorkerInfo
+from vsg_sim.runtime.workers import WorkerInfo
 
-JOURNAL_KIND = "vsg_sim.benchmark.journal"
-JOURNAL_VERSION = 1
-#: Options that do not change any figure (where and how fast the run goes).
-NEUTRAL_OPTIONS = frozenset({"out", "workers"})
+JOURNAL_KIND = "vsg_sim.runtime.journal"
+JOURNAL_VERSION = 2
+
+__all__ = [
+    "JOURNAL_KIND",
+    "JOURNAL_VERSION",
+    "JournalError",
+    "JournalState",
+    "JournalWriter",
+    "TaskRecord",
+    "check_same_run",
+    "file_digest",
+    "fingerprint",
+    "new_header",
+    "read_journal",
+]
 
 
-def _file_digest(path: Path) -> str | None:
+class JournalError(ValueError):
+    """A journal that cannot be read or resumed; the message names the file and the fix."""
+
+
+def file_digest(path: Path | str) -> str | None:
+    """sha256 of a file's bytes (``None`` if it cannot be read): an input in a fingerprint, so
+    that a regenerated data set or a retrained model at the same path counts as another run."""
     try:
         return hashlib.sha256(Path(path).read_bytes()).hexdigest()
     except OSError:
         return None
 
 
-def config_fingerprint(config: BenchmarkConfig, root: str) -> tuple[str, dict[str, Any]]:
-    """``(hash, options)``: every option of ``config`` except :data:`NEUTRAL_OPTIONS`, the data
-    root, and digests of its ``3RScan.json`` and of the checkpoint when a planner uses the model
-    (so a regenerated data set or a retrained model at the same path counts as another run)."""
+def fingerprint(options: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
+    """``(hash, options)``: the options as JSON (tuples as lists, paths as text) and a sha256
+    over their canonical text; the package version is added."""
     import vsg_sim
-    from vsg_sim.learning.prediction import DEFAULT_CHECKPOINT
 
-    options = {k: v for k, v in asdict(config).items() if k not in NEUTRAL_OPTIONS}
-    options["data"] = str(root)
-    options["data_index_sha256"] = _file_digest(Path(root) / "3RScan.json")
-    if MODEL_PLANNERS & set(config.planners):
-        checkpoint = config.checkpoint or DEFAULT_CHECKPOINT
-        options["checkpoint"] = str(checkpoint)
-        options["checkpoint_sha256"] = _file_digest(checkpoint)
-    options["vsg_sim_version"] = vsg_sim.__version__
-    options = json.loads(json.dumps(options, default=str))  # tuples -> lists, paths -> text
-    text = json.dumps(options, sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest(), options
-
-
-def job_to_json(job: PairJob) -> list[Any]:
-    return [job.index, job.scene_id, job.prior_id, job.realised_id, list(job.n_values)]
-
-
-def job_from_json(d: Sequence[Any]) -> PairJob:
-    index, scene_id, prior_id, realised_id, ns = d
-    return PairJob(int(index), str(scene_id), str(prior_id), str(realised_id), tuple(ns))
+    doc = json.loads(json.dumps({**options, "vsg_sim_version": vsg_sim.__version__}, default=str))
+    text = json.dumps(doc, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest(), doc
 
 
 @dataclass
-class PairRecord:
-    """A journalled pair: its episodes (floats exact), the worker, the job's seconds."""
+class TaskRecord:
+    """A journalled task: its key, its encoded result, the worker, the task's seconds."""
 
-    job: int
-    episodes: list[EpisodeResult]
+    key: str
+    result: Any
     worker: WorkerInfo
     wall_s: float
 
     def to_json(self) -> dict[str, Any]:
         return {
-            "job": self.job,
-            "episodes": [asdict(e) for e in self.episodes],
+            "task": self.key,
+            "result": self.result,
             "worker": self.worker.to_json(),
             "wall_s": self.wall_s,
         }
 
     @staticmethod
-    def from_json(d: Mapping[str, Any]) -> PairRecord:
-        episodes = []
-        for e in d["episodes"]:
-            e = dict(e)
-            e["distance_to_change"] = [float(x) for x in e["distance_to_change"]]
-            e["trajectory"] = [tuple(p) for p in e.get("trajectory", [])]
-            episodes.append(EpisodeResult(**e))
-        return PairRecord(
-            int(d["job"]), episodes, WorkerInfo.from_json(d["worker"]), float(d["wall_s"])
+    def from_json(d: Mapping[str, Any]) -> TaskRecord:
+        return TaskRecord(
+            str(d["task"]), d["result"], WorkerInfo.from_json(d["worker"]), float(d["wall_s"])
         )
 
 
 @dataclass
 class JournalState:
-    """What a journal holds: the header and the finished pairs by job index."""
+    """What a journal holds: the header and the finished tasks by key."""
 
     path: Path
     header: dict[str, Any]
-    records: dict[int, PairRecord] = field(default_factory=dict)
+    records: dict[str, TaskRecord] = field(default_factory=dict)
     valid_bytes: int = 0  # the length of its complete lines
 
     @property
-    def jobs(self) -> list[PairJob]:
-        return [job_from_json(j) for j in self.header["jobs"]]
+    def tasks(self) -> list[Any]:
+        """The planned tasks, as the job encoded them."""
+        return list(self.header["tasks"])
 
 
 def new_header(
-    config_hash: str, options: Mapping[str, Any], jobs: Sequence[PairJob], run_id: str
+    job: str, config_hash: str, options: Mapping[str, Any], tasks: Sequence[Any], run_id: str
 ) -> dict[str, Any]:
     return {
         "kind": JOURNAL_KIND,
         "version": JOURNAL_VERSION,
+        "job": job,
         "run_id": run_id,
         "config_hash": config_hash,
         "config": dict(options),
-        "jobs": [job_to_json(j) for j in jobs],
+        "tasks": list(tasks),
     }
 
 
-def read_journal(path: Path) -> JournalState:
-    """Parse a journal (see the module docstring for what is tolerated)."""
+def read_journal(path: Path, job: str | None = None) -> JournalState:
+    """Parse a journal (see the module docstring for what is tolerated); ``job`` checks that it
+    is that job's."""
     path = Path(path)
     try:
         data = path.read_bytes()
@@ -141,23 +129,25 @@ def read_journal(path: Path) -> JournalState:
     complete = data[: data.rfind(b"\n") + 1]  # a line without its newline was cut by a kill
     lines = complete.split(b"\n")[:-1]
     if not lines:
-        raise BenchmarkError(f"{path}: the journal is empty (no header line); pass --restart")
+        raise JournalError(f"{path}: the journal is empty (no header line); pass --restart")
     header = _parse(path, 1, lines[0])
     if header.get("kind") != JOURNAL_KIND or header.get("version") != JOURNAL_VERSION:
-        raise BenchmarkError(
-            f"{path}:1: not a version {JOURNAL_VERSION} benchmark journal; pass --restart"
+        raise JournalError(f"{path}:1: not a version {JOURNAL_VERSION} run journal; pass --restart")
+    if job is not None and header.get("job") != job:
+        raise JournalError(
+            f"{path}:1: the journal of a {header.get('job')!r} run, not of {job!r}; pass --restart"
         )
     state = JournalState(path, header, valid_bytes=len(complete))
     for k, line in enumerate(lines[1:], start=2):
         try:
-            record = PairRecord.from_json(_parse(path, k, line))
+            record = TaskRecord.from_json(_parse(path, k, line))
+        except JournalError:
+            raise
         except (KeyError, TypeError, ValueError) as exc:
-            if isinstance(exc, BenchmarkError):
-                raise
-            raise BenchmarkError(
-                f"{path}:{k}: not a pair record ({exc}); --restart discards the journal"
+            raise JournalError(
+                f"{path}:{k}: not a task record ({exc}); --restart discards the journal"
             ) from None
-        state.records.setdefault(record.job, record)
+        state.records.setdefault(record.key, record)
     return state
 
 
@@ -165,11 +155,11 @@ def _parse(path: Path, lineno: int, line: bytes) -> dict[str, Any]:
     try:
         d = json.loads(line)
     except (UnicodeDecodeError, ValueError):
-        raise BenchmarkError(
+        raise JournalError(
             f"{path}:{lineno}: not a JSON line; the journal is damaged (--restart discards it)"
         ) from None
     if not isinstance(d, dict):
-        raise BenchmarkError(
+        raise JournalError(
             f"{path}:{lineno}: not a JSON object; the journal is damaged (--restart discards it)"
         )
     return d
@@ -182,7 +172,7 @@ def check_same_run(state: JournalState, config_hash: str, options: Mapping[str, 
     old = state.header.get("config", {})
     differ = sorted(k for k in set(old) | set(options) if old.get(k) != options.get(k))
     shown = ", ".join(f"{k} ({old.get(k)!r} -> {options.get(k)!r})" for k in differ[:4])
-    raise BenchmarkError(
+    raise JournalError(
         f"{state.path}: the run there used other options, so --resume would mix two runs "
         f"(differs in: {shown or 'the configuration hash'}); resume with the same options, or "
         "pass --restart to discard it"

@@ -1,12 +1,14 @@
-"""The output folder of a benchmark run: one run at a time, outputs as a set, nothing stale.
+"""The output folder of a long job: one run at a time, outputs as a set, nothing stale.
 
-Layout of ``out/``::
+Every job that resumes (the benchmark, the paper's tables, the studies) writes its outputs
+through a :class:`RunFolder`. Layout of ``out/`` (``JOB`` is the job's name, e.g.
+``benchmark``)::
 
-    results.json episodes.csv summary.md distance_to_n.png benchmark.rrd journal.jsonl
+    results.json ... journal.jsonl the job's outputs and the journal of the run that made them
     manifest.json                 the committed set: run id, config hash, every file's sha256
-    .benchmark-run/               only while a run is live or after one was interrupted
+    .JOB-run/                     only while a run is live or after one was interrupted
         lock                      flock'ed by the live run (the kernel frees it when it dies)
-        journal.jsonl             the live journal (:mod:`~vsg_sim.benchmark.journal`)
+        journal.jsonl             the live journal (:mod:`~vsg_sim.runtime.journal`)
         staging/                  the next set, written here first
 
 A run holds the lock for its whole life, so two runs never share a folder. Outputs are written
@@ -27,28 +29,23 @@ import hashlib
 import json
 import os
 import shutil
+from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import Any
 
-from vsg_sim.benchmark.journal import JournalState, read_journal
 from vsg_sim.data.fileio import OutputError, atomic_write_json, fsync_dir
+from vsg_sim.runtime.journal import JournalState, read_journal
 
-RUN_DIR = ".benchmark-run"
 MANIFEST = "manifest.json"
 JOURNAL = "journal.jsonl"
-MANIFEST_KIND = "vsg_sim.benchmark.manifest"
+MANIFEST_KIND = "vsg_sim.runtime.manifest"
 _REPLACES = "replaces.json"
-#: Outputs of a run, for the clean-up of stale temporary files (the manifest lists the rest).
-OUTPUT_NAMES = (
-    "results.json",
-    "episodes.csv",
-    "summary.md",
-    "distance_to_n.png",
-    "benchmark.rrd",
-    JOURNAL,
-    MANIFEST,
-)
+
+
+def run_dir_name(job: str) -> str:
+    """The folder of a live or interrupted ``job`` run inside its output folder."""
+    return f".{job}-run"
 
 
 def _sha256(path: Path) -> str:
@@ -69,7 +66,7 @@ def read_manifest(out: Path) -> dict[str, Any] | None:
     except (OSError, ValueError) as exc:
         raise OutputError(f"{path}: unreadable manifest ({exc})") from None
     if not isinstance(manifest, dict) or manifest.get("kind") != MANIFEST_KIND:
-        raise OutputError(f"{path}: not a benchmark manifest")
+        raise OutputError(f"{path}: not a run manifest")
     return manifest
 
 
@@ -82,7 +79,7 @@ def verify_outputs(out: Path) -> dict[str, Any]:
     """
     manifest = read_manifest(out)
     if manifest is None:
-        raise OutputError(f"{out}: no {MANIFEST}: no complete benchmark run in this folder")
+        raise OutputError(f"{out}: no {MANIFEST}: no complete run in this folder")
     for name, meta in manifest["files"].items():
         path = Path(out) / name
         if not path.is_file():
@@ -113,11 +110,16 @@ class RunFolder:
 
     Args:
         out: the output folder (it must exist).
+        job: the job's name (the live folder is ``.JOB-run``; journals of other jobs are
+            refused).
+        outputs: names of the files the job writes (their stale temporary files are removed).
     """
 
-    def __init__(self, out: Path) -> None:
+    def __init__(self, out: Path, job: str = "benchmark", outputs: Sequence[str] = ()) -> None:
         self.out = Path(out)
-        self.run_dir = self.out / RUN_DIR
+        self.job = job
+        self.outputs = (*outputs, JOURNAL, MANIFEST)
+        self.run_dir = self.out / run_dir_name(job)
         self.live_journal = self.run_dir / JOURNAL
         self.staging = self.run_dir / "staging"
         self._lock_fd = -1
@@ -134,7 +136,7 @@ class RunFolder:
             holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
             os.close(fd)
             raise OutputError(
-                f"{self.out}: another benchmark run (pid {holder}) is writing to this folder"
+                f"{self.out}: another {self.job} run (pid {holder}) is writing to this folder"
             ) from None
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
@@ -173,7 +175,7 @@ class RunFolder:
             self.live_journal.unlink(missing_ok=True)  # that run had finished
         shutil.rmtree(self.staging, ignore_errors=True)
         manifest = read_manifest(self.out)
-        names = set(OUTPUT_NAMES) | set(manifest["files"] if manifest else ())
+        names = set(self.outputs) | set(manifest["files"] if manifest else ())
         for path in self.out.glob(".*.tmp"):
             stem = path.name[1:].rsplit(".", 2)[0] if path.name.count(".") >= 3 else ""
             if stem in names and path.is_file():
@@ -183,7 +185,7 @@ class RunFolder:
 
     def unfinished(self) -> JournalState | None:
         """The journal of an interrupted run in this folder, if there is one."""
-        return read_journal(self.live_journal) if self.live_journal.exists() else None
+        return read_journal(self.live_journal, self.job) if self.live_journal.exists() else None
 
     def committed_journal(self) -> Path | None:
         """The journal of the committed set (a finished run), if there is one."""
@@ -199,7 +201,7 @@ class RunFolder:
         if path is None:
             return None
         shutil.copyfile(path, self.live_journal)
-        return read_journal(self.live_journal)
+        return read_journal(self.live_journal, self.job)
 
     def discard_unfinished(self) -> None:
         self.live_journal.unlink(missing_ok=True)
