@@ -12,7 +12,6 @@ same URL there.
 
 from __future__ import annotations
 
-import ctypes
 import os
 import signal
 import socket
@@ -27,6 +26,8 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO
 from urllib.parse import quote
+
+from vsg_sim.runtime.workers import set_parent_death_signal
 
 DEFAULT_WEB_PORT = 9090
 DEFAULT_GRPC_PORT = 9876
@@ -83,8 +84,7 @@ def viewer_url(web_port: int, grpc_port: int) -> str:
 
 def _die_with_parent() -> None:  # pragma: no cover - runs in the child before exec
     """Linux: the server gets SIGTERM when the Python process dies, even by SIGKILL."""
-    if sys.platform.startswith("linux"):
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    set_parent_death_signal(signal.SIGTERM)
 
 
 @dataclass
