@@ -237,21 +237,32 @@ class ChangeProbabilities:
     follow: float = 1.0
 
 
-def change_probabilities(
-    drafts: list[SceneDraft],
-    taxonomy: Taxonomy,
-    state_rate: float,
-    neutral: frozenset[str] = frozenset(),
-    strength: float = 1.0,
-) -> list[ChangeProbabilities]:
-    """Per scene: own and effective probabilities, normalised per class over all scenes.
+@dataclass(frozen=True)
+class _FlatObjects:
+    """The reference objects of all scenes in one flat order (M objects), scene after scene.
 
-    ``strength`` is the context strength ``s``: every object's context factors are raised to
-    the power ``s`` before the per-class scales are solved, and below 1 an object follows its
-    support's removal or move with probability ``s`` only (module docstring; 1: unchanged,
-    0: the class rates alone).
+    Attributes:
+        labels: M class labels.
+        fm, fr, fs: (M,) move, removal and state context factors (raised to the strength).
+        weight: (M,) rescans of the object's scene (each rescan draws the object's change).
+        support: (M,) flat row of the movable support, -1 for none (floor, walls, ...).
+        stateful: (M,) the object carries a state; ``door``: (M,) it is a door.
+        offsets: (S + 1,) first flat row of every scene, then M.
     """
-    follow = min(1.0, strength)
+
+    labels: list[str]
+    fm: FloatArray
+    fr: FloatArray
+    fs: FloatArray
+    weight: FloatArray
+    support: IntArray
+    stateful: BoolArray
+    door: BoolArray
+    offsets: list[int]
+
+
+def _flatten(drafts: list[SceneDraft], neutral: frozenset[str], strength: float) -> _FlatObjects:
+    """The context factors and support structure of every scene's objects, concatenated."""
     labels: list[str] = []
     fm_l, fr_l, fs_l, w_l, sup_l, stateful_l, door_l = [], [], [], [], [], [], []
     offsets = [0]
@@ -276,15 +287,30 @@ def change_probabilities(
         door_l.append(np.array([o.label == "door" for o in objs]))
         labels += [o.label for o in objs]
         offsets.append(base + len(objs))
-    fm, fr, fs = np.concatenate(fm_l), np.concatenate(fr_l), np.concatenate(fs_l)
-    w, sup = np.concatenate(w_l), np.concatenate(sup_l)
-    stateful, door = np.concatenate(stateful_l), np.concatenate(door_l)
-    names = sorted(set(labels))
-    index = {x: i for i, x in enumerate(names)}
-    cls = np.array([index[x] for x in labels], dtype=np.int64)
-    rates = np.array([base_rates(x, taxonomy) for x in names]).reshape(-1, 2)
-    n = len(labels)
-    # two passes: objects on a movable support after all classes of supports are solved
+    return _FlatObjects(
+        labels=labels,
+        fm=np.concatenate(fm_l),
+        fr=np.concatenate(fr_l),
+        fs=np.concatenate(fs_l),
+        weight=np.concatenate(w_l),
+        support=np.concatenate(sup_l),
+        stateful=np.concatenate(stateful_l),
+        door=np.concatenate(door_l),
+        offsets=offsets,
+    )
+
+
+def _solve_removal_and_move(
+    flat: _FlatObjects, cls: IntArray, rates: FloatArray, follow: float
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """(M,) own removal ``r``, own move ``q`` and effective ``R``, ``Q`` of every object.
+
+    ``cls`` (M,) class index of every object, ``rates`` (C, 2) the (moved, removed) base rate
+    of every class. Two passes: the classes of objects on a movable support are solved after
+    all others, so that their supports' effective probabilities are known.
+    """
+    fm, fr, w, sup = flat.fm, flat.fr, flat.weight, flat.support
+    n = len(flat.labels)
     is_child = sup >= 0
     child_cls = np.unique(cls[is_child])
     first = ~np.isin(cls, child_cls)
@@ -319,10 +345,37 @@ def change_probabilities(
 
         q[idx] = solve_scales(cc, fm[idx], w[idx], rates[uniq, 0], eff_m)
         Q[idx] = 1.0 - (1.0 - q[idx]) * (1.0 - q_sup)
-    s = _state_probabilities(names, cls, fs, w * (1.0 - R), stateful & ~door, state_rate)
+    return r, q, R, Q
+
+
+def change_probabilities(
+    drafts: list[SceneDraft],
+    taxonomy: Taxonomy,
+    state_rate: float,
+    neutral: frozenset[str] = frozenset(),
+    strength: float = 1.0,
+) -> list[ChangeProbabilities]:
+    """Per scene: own and effective probabilities, normalised per class over all scenes.
+
+    ``strength`` is the context strength ``s``: every object's context factors are raised to
+    the power ``s`` before the per-class scales are solved, and below 1 an object follows its
+    support's removal or move with probability ``s`` only (module docstring; 1: unchanged,
+    0: the class rates alone).
+    """
+    follow = min(1.0, strength)
+    flat = _flatten(drafts, neutral, strength)
+    names = sorted(set(flat.labels))
+    index = {x: i for i, x in enumerate(names)}
+    cls = np.array([index[x] for x in flat.labels], dtype=np.int64)
+    rates = np.array([base_rates(x, taxonomy) for x in names]).reshape(-1, 2)
+    r, q, R, Q = _solve_removal_and_move(flat, cls, rates, follow)
+    door = flat.door
+    s = _state_probabilities(
+        names, cls, flat.fs, flat.weight * (1.0 - R), flat.stateful & ~door, state_rate
+    )
     s[door] = q[door]
     out = []
-    for a, b in itertools.pairwise(offsets):
+    for a, b in itertools.pairwise(flat.offsets):
         out.append(ChangeProbabilities(r[a:b], q[a:b], s[a:b], R[a:b], Q[a:b], follow))
     return out
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -30,6 +31,26 @@ from vsg_sim.data.scene import FloatArray
 from vsg_sim.synth.catalogue import LYING, SIZES, SUPPORT_GROUPS
 from vsg_sim.synth.geometry import Poly, as_poly, footprint_list, polygons_overlap
 from vsg_sim.synth.objects import Obj, Surface, sample_on_surface, set_door_pose, surfaces_of
+
+
+@dataclass(frozen=True)
+class _Window:
+    """Where a window sits, for the objects placed around it (metres, the room frame).
+
+    ``side`` (0 S, 1 E, 2 N, 3 W) and ``wall``, the wall segment object it is in; ``pos`` (2,)
+    its centre on the wall line; ``along``, ``normal`` (2,) the side's direction and inward
+    normal, ``yaw`` its yaw; ``extent`` (3,) the window's full extents; ``bottom`` the height
+    of its bottom edge above the floor.
+    """
+
+    side: int
+    wall: int
+    pos: FloatArray
+    along: FloatArray
+    normal: FloatArray
+    yaw: float
+    extent: FloatArray
+    bottom: float
 
 
 # ---------------------------------------------------------------------------------------------
@@ -210,81 +231,94 @@ class RoomBuilder:
         corner, u, n, _, yaw = self.side(k)
         self.openings[k].append((t - ext[0] / 2 - 0.15, t + ext[0] / 2 + 0.15))
         z0 = float(self.rng.uniform(0.8, 1.0))
-        pos = corner + u * t
-        wall = self.wall_of(k, t)
+        win = _Window(k, self.wall_of(k, t), corner + u * t, u, n, yaw, ext, z0)
         state = self.rng.choice(["closed", "open"], p=[0.8, 0.2])
         self.add(
             Obj(
                 "window",
-                np.array([pos[0], pos[1], z0 + ext[2] / 2]),
+                np.array([win.pos[0], win.pos[1], z0 + ext[2] / 2]),
                 ext,
                 yaw,
                 rel="attached to",
-                support=wall,
+                support=win.wall,
                 surface="wall",
                 wall=k,
                 states=frozenset({str(state)}),
             )
         )
         if self.rng.random() < sill_prob:
-            sext = np.array([ext[0] + 0.1, 0.22, 0.04])
-            c = pos + n * 0.11
+            self._add_windowsill(win)
+        if self.rng.random() < curtain_prob:
+            self._add_curtains(win)
+        if self.rng.random() < radiator_prob:
+            self._add_radiator(win)
+
+    def _add_windowsill(self, win: _Window) -> None:
+        """A sill along the window's bottom edge, sticking 0.22 m into the room."""
+        sext = np.array([win.extent[0] + 0.1, 0.22, 0.04])
+        c = win.pos + win.normal * 0.11
+        self.add(
+            Obj(
+                "windowsill",
+                np.array([c[0], c[1], win.bottom - 0.02]),
+                sext,
+                win.yaw,
+                rel="attached to",
+                support=win.wall,
+                surface="wall",
+                wall=win.side,
+            )
+        )
+
+    def _add_curtains(self, win: _Window) -> None:
+        """A pair of curtains (60%) or one on a random side, sharing one state; a closed
+        curtain is drawn wider (it covers the window)."""
+        both = self.rng.random() < 0.6
+        cstate = str(self.rng.choice(["open", "closed", "half open/closed"], p=[0.6, 0.2, 0.2]))
+        cw = float(self.rng.uniform(0.4, 0.7)) * (1.0 if cstate != "closed" else 1.6)
+        for sign in (-1.0, 1.0) if both else (float(self.rng.choice([-1.0, 1.0])),):
+            c = win.pos + win.along * sign * (win.extent[0] / 2) + win.normal * 0.12
+            cext = np.array([cw, 0.08, self.H - 0.25])
             self.add(
                 Obj(
-                    "windowsill",
-                    np.array([c[0], c[1], z0 - 0.02]),
-                    sext,
-                    yaw,
-                    rel="attached to",
-                    support=wall,
+                    "curtain",
+                    np.array([c[0], c[1], cext[2] / 2 + 0.05]),
+                    cext,
+                    win.yaw,
+                    rel="hanging on",
+                    support=win.wall,
                     surface="wall",
-                    wall=k,
+                    wall=win.side,
+                    states=frozenset({cstate}),
                 )
             )
-        if self.rng.random() < curtain_prob:
-            both = self.rng.random() < 0.6
-            cstate = str(self.rng.choice(["open", "closed", "half open/closed"], p=[0.6, 0.2, 0.2]))
-            cw = float(self.rng.uniform(0.4, 0.7)) * (1.0 if cstate != "closed" else 1.6)
-            for sign in (-1.0, 1.0) if both else (float(self.rng.choice([-1.0, 1.0])),):
-                c = pos + u * sign * (ext[0] / 2) + n * 0.12
-                cext = np.array([cw, 0.08, self.H - 0.25])
-                self.add(
-                    Obj(
-                        "curtain",
-                        np.array([c[0], c[1], cext[2] / 2 + 0.05]),
-                        cext,
-                        yaw,
-                        rel="hanging on",
-                        support=wall,
-                        surface="wall",
-                        wall=k,
-                        states=frozenset({cstate}),
-                    )
-                )
-        if self.rng.random() < radiator_prob:
-            label = "radiator" if self.rng.random() < 0.5 else "heater"
-            rext = self.size(label)
-            rext[0] = min(rext[0], ext[0])
-            c = pos + n * (rext[1] / 2 + 0.03)
-            poly = footprint_list(c[0], c[1], rext[0], rext[1], yaw)
-            if self.fits(poly):
-                states: frozenset[str] = frozenset()
-                if label == "heater":
-                    states = frozenset({str(self.rng.choice(["on", "off"], p=[0.3, 0.7]))})
-                self.add(
-                    Obj(
-                        label,
-                        np.array([c[0], c[1], 0.1 + rext[2] / 2]),
-                        rext,
-                        yaw,
-                        rel="attached to",
-                        support=wall,
-                        surface="wall",
-                        floor_item=True,
-                        wall=k,
-                        states=states,
-                    )
-                )
+
+    def _add_radiator(self, win: _Window) -> None:
+        """A radiator or heater on the floor below the window, no wider than it, if it fits."""
+        label = "radiator" if self.rng.random() < 0.5 else "heater"
+        rext = self.size(label)
+        rext[0] = min(rext[0], win.extent[0])
+        c = win.pos + win.normal * (rext[1] / 2 + 0.03)
+        poly = footprint_list(c[0], c[1], rext[0], rext[1], win.yaw)
+        if not self.fits(poly):
+            return
+        states: frozenset[str] = frozenset()
+        if label == "heater":
+            states = frozenset({str(self.rng.choice(["on", "off"], p=[0.3, 0.7]))})
+        self.add(
+            Obj(
+                label,
+                np.array([c[0], c[1], 0.1 + rext[2] / 2]),
+                rext,
+                win.yaw,
+                rel="attached to",
+                support=win.wall,
+                surface="wall",
+                floor_item=True,
+                wall=win.side,
+                states=states,
+            )
+        )
 
     def mount(
         self, label: str, z_range: tuple[float, float], rel: str = "hanging on"

@@ -216,79 +216,104 @@ def _slide_mounted(b: RoomBuilder, i: int, rng: np.random.Generator, min_move: f
     o.centroid[:2] = o.centroid[:2] + u * dist
 
 
-def _realise_rescan(
-    d: SceneDraft,
-    p: ChangeProbabilities,
-    config: SynthConfig,
-    taxonomy: Taxonomy,
-    rng: np.random.Generator,
-) -> tuple[list[Obj], Outcome, dict[int, FloatArray], list[int], list[int], FloatArray]:
-    """One rescan, in the room frame.
+@dataclass(frozen=True)
+class _RealisedRescan:
+    """One rescan in the room frame (``N`` reference objects).
 
-    Returns the objects (the reference's, changed, followed by the added ones), the outcome,
-    the (4, 4) room-frame motion of every moved reference row, the deformed (nonrigid) ids,
-    the added ids and the rescan -> reference transform ``T_scan`` (4, 4).
+    Attributes:
+        objs: the reference's objects, changed (removed ones still in place, by row), followed
+            by the added ones.
+        outcome: what was drawn (``state_changed`` cleared where no other state exists).
+        motions: reference row -> (4, 4) room-frame motion of every moved object.
+        nonrigid: instance ids of the deformed objects; ``added``: those of the new objects.
+        t_scan: (4, 4) rescan -> reference transform.
     """
-    b = d.builder
-    ref_objs = b.objs
-    out = draw_outcome(d, p, rng)
-    objs = [_copy(o) for o in ref_objs]
-    saved_objs, saved_rng = b.objs, b.rng
-    b.objs, b.rng = objs, rng
-    try:
-        skip = {i for i in range(len(objs)) if out.removed[i]}
-        for i in skip:
-            objs[i].floor_item = False  # removed furniture frees its footprint
-        motions: dict[int, FloatArray] = {}
-        n = len(objs)
-        for i in range(n):
-            o = objs[i]
-            if not out.own_moved[i] or o.label == "door":
-                continue
-            if o.floor_item and o.support == b.floor and o.label not in _SMALL_FLOOR:
-                _move_furniture(b, i, rng, config.min_move, skip)
-            elif o.surface == "wall" and o.label != "door":
-                _slide_mounted(b, i, rng, config.min_move)
-        for i in range(n):  # children ride along with their moved support
-            o = objs[i]
-            s = o.support
-            if out.moved[i] and not out.own_moved[i] and s >= 0:
-                m = _pose(objs[s]) @ np.linalg.inv(_pose(ref_objs[s]))
-                o.centroid = m[:3, :3] @ o.centroid + m[:3, 3]
-                o.yaw += math.atan2(m[1, 0], m[0, 0])
-        for i in range(n):
-            o = objs[i]
-            if (
-                out.own_moved[i]
-                and o.label != "door"
-                and not (o.surface == "wall")
-                and not (o.floor_item and o.support == b.floor and o.label not in _SMALL_FLOOR)
-            ):
-                _relocate_small(b, i, rng, config.min_move, out.removed)
-        nonrigid: list[int] = []
-        for i in range(n):
-            o = objs[i]
-            if not out.state_changed[i]:
-                continue
-            others = alternative_states(o, taxonomy)
-            if not others:
-                out.state_changed[i] = False
-                continue
-            new = others[int(rng.integers(len(others)))]
-            o.states = frozenset({new})
-            if o.label == "door":
-                set_door_pose(o, new)
-            elif o.label in NONRIGID_STATE_CLASSES:
-                o.extent = o.extent * np.array([rng.uniform(0.6, 1.4), 1.0, rng.uniform(0.9, 1.05)])
-                nonrigid.append(o.iid)
-        for i in range(n):
-            if out.moved[i]:
-                motions[i] = _pose(objs[i]) @ np.linalg.inv(_pose(ref_objs[i]))
-            elif not out.removed[i]:
-                _jitter(objs[i], rng, config.scan_noise)
-        added = _add_objects(d, rng, config, taxonomy, out.removed)
-    finally:
-        b.objs, b.rng = saved_objs, saved_rng
+
+    objs: list[Obj]
+    outcome: Outcome
+    motions: dict[int, FloatArray]
+    nonrigid: list[int]
+    added: list[int]
+    t_scan: FloatArray
+
+
+#: Floor objects a person carries (relocated like small objects, not slid like furniture).
+_SMALL_FLOOR = frozenset(EXTRAS) - {"trash can", "plant"}
+
+
+def _is_floor_furniture(b: RoomBuilder, o: Obj) -> bool:
+    """Standing on the floor and too big to be carried (it slides or turns instead)."""
+    return o.floor_item and o.support == b.floor and o.label not in _SMALL_FLOOR
+
+
+def _apply_moves(
+    b: RoomBuilder,
+    ref_objs: list[Obj],
+    out: Outcome,
+    rng: np.random.Generator,
+    min_move: float,
+) -> None:
+    """Move the objects of ``b.objs`` (the rescan's) that moved: furniture and mounted objects
+    first, then the objects riding along on a moved support, then small objects to new places
+    (they need the furniture's new poses)."""
+    objs = b.objs
+    skip = {i for i in range(len(objs)) if out.removed[i]}
+    for i in skip:
+        objs[i].floor_item = False  # removed furniture frees its footprint
+    n = len(objs)
+    for i in range(n):
+        o = objs[i]
+        if not out.own_moved[i] or o.label == "door":
+            continue
+        if _is_floor_furniture(b, o):
+            _move_furniture(b, i, rng, min_move, skip)
+        elif o.surface == "wall" and o.label != "door":
+            _slide_mounted(b, i, rng, min_move)
+    for i in range(n):  # children ride along with their moved support
+        o = objs[i]
+        s = o.support
+        if out.moved[i] and not out.own_moved[i] and s >= 0:
+            m = _pose(objs[s]) @ np.linalg.inv(_pose(ref_objs[s]))
+            o.centroid = m[:3, :3] @ o.centroid + m[:3, 3]
+            o.yaw += math.atan2(m[1, 0], m[0, 0])
+    for i in range(n):
+        o = objs[i]
+        if (
+            out.own_moved[i]
+            and o.label != "door"
+            and not (o.surface == "wall")
+            and not _is_floor_furniture(b, o)
+        ):
+            _relocate_small(b, i, rng, min_move, out.removed)
+
+
+def _apply_state_changes(
+    objs: list[Obj], out: Outcome, rng: np.random.Generator, taxonomy: Taxonomy
+) -> list[int]:
+    """Give every object drawn to change state another state (a door swings to its pose, a
+    curtain or blanket deforms); returns the ids of the deformed (nonrigid) objects. An object
+    without another state keeps its own: ``out.state_changed`` is cleared for it."""
+    nonrigid: list[int] = []
+    for i in range(len(objs)):
+        o = objs[i]
+        if not out.state_changed[i]:
+            continue
+        others = alternative_states(o, taxonomy)
+        if not others:
+            out.state_changed[i] = False
+            continue
+        new = others[int(rng.integers(len(others)))]
+        o.states = frozenset({new})
+        if o.label == "door":
+            set_door_pose(o, new)
+        elif o.label in NONRIGID_STATE_CLASSES:
+            o.extent = o.extent * np.array([rng.uniform(0.6, 1.4), 1.0, rng.uniform(0.9, 1.05)])
+            nonrigid.append(o.iid)
+    return nonrigid
+
+
+def _scan_frame(rng: np.random.Generator) -> FloatArray:
+    """(4, 4) a rescan's own frame -> the reference frame: a yaw and a translation."""
     theta = float(rng.uniform(0, 2 * math.pi))
     t_scan = np.eye(4)
     t_scan[:3, :3] = rot_z(theta)
@@ -297,10 +322,38 @@ def _realise_rescan(
         float(rng.uniform(-2, 2)),
         float(rng.normal(0, 0.02)),
     ]
-    return objs, out, motions, nonrigid, [o.iid for o in added], t_scan
+    return t_scan
 
 
-_SMALL_FLOOR = frozenset(EXTRAS) - {"trash can", "plant"}
+def _realise_rescan(
+    d: SceneDraft,
+    p: ChangeProbabilities,
+    config: SynthConfig,
+    taxonomy: Taxonomy,
+    rng: np.random.Generator,
+) -> _RealisedRescan:
+    """One rescan, in the room frame: draw the outcome, move, change, jitter and add objects
+    (in that order: the random draws are the generator's), then the rescan's frame."""
+    b = d.builder
+    ref_objs = b.objs
+    out = draw_outcome(d, p, rng)
+    objs = [_copy(o) for o in ref_objs]
+    saved_objs, saved_rng = b.objs, b.rng
+    b.objs, b.rng = objs, rng  # the builder places into the rescan's objects
+    try:
+        _apply_moves(b, ref_objs, out, rng, config.min_move)
+        nonrigid = _apply_state_changes(objs, out, rng, taxonomy)
+        motions: dict[int, FloatArray] = {}
+        for i in range(len(objs)):
+            if out.moved[i]:
+                motions[i] = _pose(objs[i]) @ np.linalg.inv(_pose(ref_objs[i]))
+            elif not out.removed[i]:
+                _jitter(objs[i], rng, config.scan_noise)
+        added = _add_objects(d, rng, config, taxonomy, out.removed)
+    finally:
+        b.objs, b.rng = saved_objs, saved_rng
+    t_scan = _scan_frame(rng)
+    return _RealisedRescan(objs, out, motions, nonrigid, [o.iid for o in added], t_scan)
 
 
 def _jitter(o: Obj, rng: np.random.Generator, sigma: float) -> None:
@@ -413,15 +466,14 @@ def realise_scene(
     rescans, annotations, truths = [], [], []
     for rescan_id in d.rescan_ids:
         rrng = d.rng.spawn(1)[0]
-        objs, out, motions, nonrigid, added_ids, t_scan = _realise_rescan(
-            d, p, config, taxonomy, rrng
-        )
+        realised = _realise_rescan(d, p, config, taxonomy, rrng)
+        out, objs, t_scan = realised.outcome, realised.objs, realised.t_scan
         # the added objects were appended to ``objs`` by the placement
         keep = [i for i in range(n) if not out.removed[i]] + list(range(n, len(objs)))
         inv = np.asarray(np.linalg.inv(t_scan), dtype=np.float64)
         rescans.append(_to_scan(rescan_id, _compact(objs, keep), taxonomy, inv))
-        moved_ids = sorted(ref_objs[i].iid for i in motions)
-        by_id = {ref_objs[i].iid: inv @ m for i, m in motions.items()}
+        moved_ids = sorted(ref_objs[i].iid for i in realised.motions)
+        by_id = {ref_objs[i].iid: inv @ m for i, m in realised.motions.items()}
         removed_ids = sorted(ref_objs[i].iid for i in range(n) if out.removed[i])
         if d.split == "test":
             ann = RescanAnnotation(
@@ -435,7 +487,7 @@ def realise_scene(
                 t_scan,
                 np.array(moved_ids, dtype=np.int64),
                 np.array([by_id[i] for i in moved_ids]).reshape(len(moved_ids), 4, 4),
-                np.array(sorted(nonrigid), dtype=np.int64),
+                np.array(sorted(realised.nonrigid), dtype=np.int64),
                 np.array(removed_ids, dtype=np.int64),
             )
         annotations.append(ann)
@@ -450,7 +502,7 @@ def realise_scene(
                 probs,
                 has_state,
                 outcome,
-                np.array(sorted(added_ids), dtype=np.int64),
+                np.array(sorted(realised.added), dtype=np.int64),
                 t_scan,
             )
         )
