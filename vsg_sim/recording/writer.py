@@ -320,48 +320,96 @@ def _log_bars(
     rec.log(entity, chart, static=static)
 
 
-def _log_episode(rec: rr.RecordingStream, ep: EpisodeRecord, planners: Sequence[str]) -> None:
-    rec.set_time(TIMELINE, sequence=ep.episode)
-    origin = floor_origin(ep)
-    rec.log(SCENE, rr.Transform3D(translation=-origin))
-    rotations = np.asarray(ep.rotations, dtype=np.float64)
-    quats = Rotation.from_matrix(rotations).as_quat()  # xyzw, what Rerun takes
-    structural = np.asarray(ep.structural, dtype=bool)
-    shown = np.array([lab not in HIDDEN_LABELS for lab in ep.labels], dtype=bool)
-    is_floor = np.array(["floor" in lab for lab in ep.labels], dtype=bool) & structural & shown
-    walls = structural & shown & ~is_floor
-    objects = ~structural & shown
+@dataclass(frozen=True)
+class _RoomBoxes:
+    """An episode's prior-map boxes and which of them each entity draws (N boxes).
 
-    def boxes(mask: np.ndarray, scale: float = 1.0, **style: Any) -> rr.Boxes3D:
+    Attributes:
+        centroids, sizes: (N, 3) box centres and full extents (m); ``quaternions`` (N, 4)
+            their rotations as xyzw (what Rerun takes).
+        shown: (N,) drawn at all (not a :data:`HIDDEN_LABELS` class); ``floor``,
+            ``structure``, ``objects``: (N,) the shown floor boxes, the rest of the room
+            shell, the movable objects.
+    """
+
+    centroids: np.ndarray
+    sizes: np.ndarray
+    quaternions: np.ndarray
+    shown: np.ndarray
+    floor: np.ndarray
+    structure: np.ndarray
+    objects: np.ndarray
+
+    @staticmethod
+    def of(ep: EpisodeRecord) -> _RoomBoxes:
+        rotations = np.asarray(ep.rotations, dtype=np.float64)
+        structural = np.asarray(ep.structural, dtype=bool)
+        shown = np.array([lab not in HIDDEN_LABELS for lab in ep.labels], dtype=bool)
+        is_floor = np.array(["floor" in lab for lab in ep.labels], dtype=bool) & structural & shown
+        return _RoomBoxes(
+            centroids=ep.centroids,
+            sizes=ep.extents,
+            quaternions=Rotation.from_matrix(rotations).as_quat(),
+            shown=shown,
+            floor=is_floor,
+            structure=structural & shown & ~is_floor,
+            objects=~structural & shown,
+        )
+
+    def boxes(self, mask: np.ndarray, scale: float = 1.0, **style: Any) -> rr.Boxes3D:
+        """The boxes of ``mask`` (N,), sizes times ``scale``, drawn with ``style``."""
         return rr.Boxes3D(
-            centers=ep.centroids[mask],
-            sizes=ep.extents[mask] * scale,
-            quaternions=quats[mask],
+            centers=self.centroids[mask],
+            sizes=self.sizes[mask] * scale,
+            quaternions=self.quaternions[mask],
             **style,
         )
 
-    rec.log(FLOOR, boxes(is_floor, colors=[FLOOR_RGB], fill_mode="solid"))
+
+def _log_episode(rec: rr.RecordingStream, ep: EpisodeRecord, planners: Sequence[str]) -> None:
+    """Every entity of episode ``ep`` at ``episode = ep.episode`` (empty ones cleared)."""
+    rec.set_time(TIMELINE, sequence=ep.episode)
+    origin = floor_origin(ep)
+    rec.log(SCENE, rr.Transform3D(translation=-origin))
+    room = _RoomBoxes.of(ep)
+    _log_prior_map(rec, ep, room)
+    _log_changes(rec, ep, room)
+    _log_start(rec, ep, origin)
+    for i in range(len(planners)):
+        _log_planner(rec, ep, planners, i, origin)
+    rec.log(CAPTION, rr.TextDocument(_caption(ep, planners, origin), media_type="text/markdown"))
+
+
+def _log_prior_map(rec: rr.RecordingStream, ep: EpisodeRecord, room: _RoomBoxes) -> None:
+    """The floor (solid), the rest of the shell (wireframes) and the objects coloured by the
+    predicted change probability (class and p on hover)."""
+    rec.log(FLOOR, room.boxes(room.floor, colors=[FLOOR_RGB], fill_mode="solid"))
     rec.log(
         STRUCTURE,
-        boxes(walls, colors=[STRUCTURE_RGB], radii=0.008, fill_mode="majorwireframe"),
+        room.boxes(room.structure, colors=[STRUCTURE_RGB], radii=0.008, fill_mode="majorwireframe"),
     )
     text = [
         f"{lab} p={p:.2f}"
-        for lab, p, keep in zip(ep.labels, ep.variability, objects, strict=True)
+        for lab, p, keep in zip(ep.labels, ep.variability, room.objects, strict=True)
         if keep
     ]
     rec.log(
         OBJECTS,
-        boxes(
-            objects,
-            colors=variability_colours(np.asarray(ep.variability)[objects]),
+        room.boxes(
+            room.objects,
+            colors=variability_colours(np.asarray(ep.variability)[room.objects]),
             fill_mode="solid",
             labels=text,
             show_labels=False,  # on hover only: 30 labels would hide the room
         ),
     )
+
+
+def _log_changes(rec: rr.RecordingStream, ep: EpisodeRecord, room: _RoomBoxes) -> None:
+    """Gold wireframes, slightly larger than the box, around the objects that truly changed,
+    labelled with their class and what changed."""
     changed = np.asarray(ep.changed, dtype=bool)
-    any_change = changed.any(axis=1) & shown
+    any_change = changed.any(axis=1) & room.shown
     change_text = [
         f"{ep.labels[i]}: "
         + ", ".join(k for k, c in zip(CHANGE_KINDS, changed[i], strict=True) if c)
@@ -369,7 +417,7 @@ def _log_episode(rec: rr.RecordingStream, ep: EpisodeRecord, planners: Sequence[
     ]
     rec.log(
         CHANGES,
-        boxes(
+        room.boxes(
             any_change,
             scale=1.08,
             colors=[CHANGE_RGB],
@@ -379,6 +427,10 @@ def _log_episode(rec: rr.RecordingStream, ep: EpisodeRecord, planners: Sequence[
             show_labels=True,
         ),
     )
+
+
+def _log_start(rec: rr.RecordingStream, ep: EpisodeRecord, origin: np.ndarray) -> None:
+    """The start pose all planners share: the first point of the first non-empty path."""
     starts = [np.asarray(t, dtype=np.float64)[0] for t in ep.trajectories.values() if len(t)]
     if starts:
         s = starts[0]
@@ -389,36 +441,44 @@ def _log_episode(rec: rr.RecordingStream, ep: EpisodeRecord, planners: Sequence[
         )
     else:
         rec.log(START, rr.Clear(recursive=False))
-    for i, p in enumerate(planners):
-        name = entity_name(p)
-        traj = _dedupe(np.asarray(ep.trajectories.get(p, np.zeros((0, 3))), dtype=np.float64))
-        z = origin[2] + PATH_LIFT + i * PATH_STEP
-        colour = planner_rgb(p)
-        if len(traj):
-            xyz = np.column_stack([traj[:, 0], traj[:, 1], np.full(len(traj), z)])
-            rec.log(
-                f"{PATHS}/{name}",
-                rr.LineStrips3D([xyz.astype(np.float32)], radii=PATH_RADIUS, colors=[colour]),
-            )
-            poses = _heading_poses(traj, HEADING_SPACING)
-            rec.log(
-                f"{HEADINGS}/{name}",
-                rr.Arrows3D(
-                    origins=np.column_stack([poses[:, :2], np.full(len(poses), z)]),
-                    vectors=HEADING_LENGTH
-                    * np.column_stack(
-                        [np.cos(poses[:, 2]), np.sin(poses[:, 2]), np.zeros(len(poses))]
-                    ),
-                    radii=0.015,
-                    colors=[colour],
-                ),
-            )
-        else:
-            rec.log(f"{PATHS}/{name}", rr.Clear(recursive=False))
-            rec.log(f"{HEADINGS}/{name}", rr.Clear(recursive=False))
-        dist = np.asarray(ep.distances.get(p, np.zeros(0)), dtype=np.float64)
-        _log_bars(rec, f"{CURVES_EPISODE}/{name}", dist, planners, i)
-    rec.log(CAPTION, rr.TextDocument(_caption(ep, planners, origin), media_type="text/markdown"))
+
+
+def _log_planner(
+    rec: rr.RecordingStream,
+    ep: EpisodeRecord,
+    planners: Sequence[str],
+    i: int,
+    origin: np.ndarray,
+) -> None:
+    """Planner ``planners[i]``'s driven path and headings, at its own height above the floor
+    (cleared when it has none), and its bars of the distance to the k-th change."""
+    p = planners[i]
+    name = entity_name(p)
+    traj = _dedupe(np.asarray(ep.trajectories.get(p, np.zeros((0, 3))), dtype=np.float64))
+    z = origin[2] + PATH_LIFT + i * PATH_STEP
+    colour = planner_rgb(p)
+    if len(traj):
+        xyz = np.column_stack([traj[:, 0], traj[:, 1], np.full(len(traj), z)])
+        rec.log(
+            f"{PATHS}/{name}",
+            rr.LineStrips3D([xyz.astype(np.float32)], radii=PATH_RADIUS, colors=[colour]),
+        )
+        poses = _heading_poses(traj, HEADING_SPACING)
+        rec.log(
+            f"{HEADINGS}/{name}",
+            rr.Arrows3D(
+                origins=np.column_stack([poses[:, :2], np.full(len(poses), z)]),
+                vectors=HEADING_LENGTH
+                * np.column_stack([np.cos(poses[:, 2]), np.sin(poses[:, 2]), np.zeros(len(poses))]),
+                radii=0.015,
+                colors=[colour],
+            ),
+        )
+    else:
+        rec.log(f"{PATHS}/{name}", rr.Clear(recursive=False))
+        rec.log(f"{HEADINGS}/{name}", rr.Clear(recursive=False))
+    dist = np.asarray(ep.distances.get(p, np.zeros(0)), dtype=np.float64)
+    _log_bars(rec, f"{CURVES_EPISODE}/{name}", dist, planners, i)
 
 
 def _caption(ep: EpisodeRecord, planners: Sequence[str], origin: np.ndarray) -> str:
