@@ -35,15 +35,17 @@ tau is given in metres or as a percentile of the training pair-distance distribu
 object pairs of every training scan); either way the fitted :class:`EmbeddingSpec` stores it in
 metres. Nodes are in one order everywhere: sorted instance ids (the order of
 :class:`vsg_sim.data.scene.ObjectSet`).
+
+The config, layout and spec dataclasses live in :mod:`vsg_sim.learning.embedding_spec`; this
+module re-exports them, so ``vsg_sim.learning.embedding`` is the one import path.
 """
 
 from __future__ import annotations
 
-import hashlib
 import warnings
 from collections.abc import Iterable, Sequence
-from dataclasses import asdict, dataclass
-from typing import Any, Literal
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -51,216 +53,51 @@ from numpy.typing import NDArray
 from torch_geometric.data import Data
 
 from vsg_sim.data.scene import Scan
-from vsg_sim.data.taxonomy import GROUP_LEVELS, GroupLevel, Taxonomy, suggest
+from vsg_sim.data.taxonomy import Taxonomy
+from vsg_sim.learning.embedding_spec import (
+    EDGE_FRAMES,
+    EDGE_GEOMETRY_DIM,
+    EDGE_RELATIONS,
+    NODE_ENCODINGS,
+    NODE_GEOMETRY_DIM,
+    TAU_PERCENTILES,
+    VARIABILITIES,
+    EdgeFrame,
+    EdgeRelations,
+    EmbeddingConfig,
+    EmbeddingError,
+    EmbeddingSpec,
+    FeatureLayout,
+    NodeEncoding,
+)
 
-NodeEncoding = Literal["binary", "pca"]
-EdgeFrame = Literal["invariant", "scan", "reference"]
-NODE_ENCODINGS: tuple[NodeEncoding, ...] = ("binary", "pca")
-EDGE_FRAMES: tuple[EdgeFrame, ...] = ("invariant", "scan", "reference")
-EdgeRelations = Literal["sender", "both"]
-EDGE_RELATIONS: tuple[EdgeRelations, ...] = ("sender", "both")
-#: The paper's tau ablation points (percentiles of training pair distances).
-TAU_PERCENTILES: tuple[float, ...] = (0.0, 25.0, 50.0, 75.0, 100.0)
-#: Label columns of ``y`` / ``mask`` / predictions, in order.
-VARIABILITIES: tuple[str, ...] = ("state", "position", "instance")
-#: Number of geometry values appended to each edge vector.
-EDGE_GEOMETRY_DIM = 3
-#: Number of layout values in ``Data.geom``.
-NODE_GEOMETRY_DIM = 4
-
-
-class EmbeddingError(ValueError):
-    """A scan cannot be embedded with a spec, or a spec/config is invalid."""
-
-
-@dataclass(frozen=True)
-class EmbeddingConfig:
-    """How scene graphs become tensors (the unfitted part of an :class:`EmbeddingSpec`).
-
-    Attributes:
-        level: taxonomy level of the class one-hot.
-        encoding: ``"binary"`` (default: the raw vector, which beat PCA 120 and PCA 48 on the
-            synthetic validation split) or ``"pca"`` (projection fitted on training scans).
-        dim: number of principal components for ``encoding="pca"`` (120 and 48 in the paper).
-            If it exceeds the raw vector length the fit keeps all components and warns.
-        tau_m: edge distance threshold in metres; exactly one of ``tau_m`` and
-            ``tau_percentile`` is set.
-        tau_percentile: percentile (0-100) of the training pair-distance distribution.
-        edge_frame: how the sender's relative position enters the edge vector (module doc).
-        use_attributes: append the attribute multi-hot to the class one-hot.
-        node_geometry: append ``geom`` (4 layout values) to ``x`` after the projection.
-        edge_relations: ``"sender"`` (the paper): the edge ``j -> i`` carries the predicates of
-            ``j --p--> i`` only; ``"both"`` appends a second multi-hot with the predicates of
-            ``i --p--> j``, so an object also hears what IT is standing on / inside of / attached
-            to (with ``"sender"`` those triples only reach the support).
-    """
-
-    level: GroupLevel = "full"
-    encoding: NodeEncoding = "binary"
-    dim: int = 120
-    tau_m: float | None = None
-    tau_percentile: float | None = 75.0
-    edge_frame: EdgeFrame = "invariant"
-    use_attributes: bool = True
-    node_geometry: bool = False
-    edge_relations: EdgeRelations = "sender"
-
-    def __post_init__(self) -> None:
-        if self.level not in GROUP_LEVELS:
-            raise EmbeddingError(suggest(str(self.level), list(GROUP_LEVELS), "taxonomy level"))
-        if self.encoding not in NODE_ENCODINGS:
-            raise EmbeddingError(suggest(str(self.encoding), list(NODE_ENCODINGS), "encoding"))
-        if self.edge_frame not in EDGE_FRAMES:
-            raise EmbeddingError(suggest(str(self.edge_frame), list(EDGE_FRAMES), "edge frame"))
-        if self.edge_relations not in EDGE_RELATIONS:
-            raise EmbeddingError(
-                suggest(str(self.edge_relations), list(EDGE_RELATIONS), "edge relations")
-            )
-        if isinstance(self.dim, bool) or not isinstance(self.dim, int) or self.dim < 1:
-            raise EmbeddingError(f"dim must be a positive integer, got {self.dim!r}")
-        if (self.tau_m is None) == (self.tau_percentile is None):
-            raise EmbeddingError(
-                "give exactly one of tau_m (metres) and tau_percentile (0-100), got "
-                f"tau_m={self.tau_m!r}, tau_percentile={self.tau_percentile!r}"
-            )
-        if self.tau_m is not None and not (np.isfinite(self.tau_m) and self.tau_m >= 0):
-            raise EmbeddingError(f"tau_m must be a finite distance >= 0 m, got {self.tau_m!r}")
-        if self.tau_percentile is not None and not 0.0 <= self.tau_percentile <= 100.0:
-            raise EmbeddingError(
-                f"tau_percentile must lie in [0, 100], got {self.tau_percentile!r}"
-            )
-
-
-@dataclass(frozen=True)
-class FeatureLayout:
-    """What the model's input tensors mean; a checkpoint refuses to load against another one.
-
-    Attributes:
-        level: taxonomy level of the class one-hot; ``num_groups`` its size.
-        num_attributes: attribute bits in the raw node vector (0 if attributes are off).
-        raw_dim: raw node vector length (``num_groups + num_attributes``).
-        encoding: ``"pca"`` or ``"binary"``; ``node_dim`` the length of ``x``.
-        node_geometry: whether ``x`` ends with the 4 layout values.
-        num_relationships: relationship bits of the edge vector; ``edge_dim`` its length.
-        edge_frame: the geometry part of the edge vector.
-        edge_relations: ``"sender"`` or ``"both"`` (:class:`EmbeddingConfig`).
-    """
-
-    level: str
-    num_groups: int
-    num_attributes: int
-    raw_dim: int
-    encoding: str
-    node_dim: int
-    node_geometry: bool
-    num_relationships: int
-    edge_dim: int
-    edge_frame: str
-    edge_relations: str = "sender"  # default: layouts saved before the option existed
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-    @staticmethod
-    def from_dict(d: dict[str, Any]) -> FeatureLayout:
-        return FeatureLayout(**d)
-
-    def differences(self, other: FeatureLayout) -> list[str]:
-        """Human-readable ``field: mine != other`` lines (empty when equal)."""
-        a, b = self.to_dict(), other.to_dict()
-        return [f"{k}: {a[k]!r} != {b[k]!r}" for k in a if a[k] != b[k]]
-
-
-@dataclass(frozen=True)
-class EmbeddingSpec:
-    """A fitted embedding: config, taxonomy digest, class grouping, PCA basis and tau in metres.
-
-    Attributes:
-        config: the :class:`EmbeddingConfig` it was fitted with.
-        taxonomy_digest: :meth:`Taxonomy.digest` of the taxonomy the class ids refer to.
-        group_ids: (C,) int64 group index of every class of the taxonomy.
-        mean: (D,) float64 mean raw node vector of the training scans (zeros for binary).
-        components: (D, d) float64 orthonormal PCA basis (columns), or ``None`` for binary.
-        explained_variance_ratio: (d,) float64 share of training variance kept per component.
-        tau_m: the edge distance threshold in metres.
-        layout: the resulting :class:`FeatureLayout`.
-    """
-
-    config: EmbeddingConfig
-    taxonomy_digest: str
-    group_ids: NDArray[np.int64]
-    mean: NDArray[np.float64]
-    components: NDArray[np.float64] | None
-    explained_variance_ratio: NDArray[np.float64] | None
-    tau_m: float
-    layout: FeatureLayout
-
-    @property
-    def node_dim(self) -> int:
-        return self.layout.node_dim
-
-    @property
-    def edge_dim(self) -> int:
-        return self.layout.edge_dim
-
-    @property
-    def num_groups(self) -> int:
-        return self.layout.num_groups
-
-    def digest(self) -> str:
-        """SHA-256 over the layout, tau and the basis (identifies a fitted embedding)."""
-        h = hashlib.sha256(repr(sorted(self.layout.to_dict().items())).encode())
-        h.update(self.taxonomy_digest.encode())
-        h.update(np.float64(self.tau_m).tobytes())
-        h.update(np.ascontiguousarray(self.mean).tobytes())
-        if self.components is not None:
-            h.update(np.ascontiguousarray(self.components).tobytes())
-        return h.hexdigest()
-
-    # -- (de)serialisation: plain types and tensors only, so torch.load(weights_only=True) works
-    def to_dict(self) -> dict[str, Any]:
-        def t(a: np.ndarray | None) -> torch.Tensor | None:
-            return None if a is None else torch.from_numpy(np.array(a))
-
-        return {
-            "config": asdict(self.config),
-            "taxonomy_digest": self.taxonomy_digest,
-            "group_ids": t(self.group_ids),
-            "mean": t(self.mean),
-            "components": t(self.components),
-            "explained_variance_ratio": t(self.explained_variance_ratio),
-            "tau_m": float(self.tau_m),
-            "layout": self.layout.to_dict(),
-        }
-
-    @staticmethod
-    def from_dict(d: dict[str, Any]) -> EmbeddingSpec:
-        def a(x: torch.Tensor | None) -> Any:
-            return None if x is None else x.numpy().copy()
-
-        try:
-            return EmbeddingSpec(
-                config=EmbeddingConfig(**d["config"]),
-                taxonomy_digest=str(d["taxonomy_digest"]),
-                group_ids=a(d["group_ids"]),
-                mean=a(d["mean"]),
-                components=a(d["components"]),
-                explained_variance_ratio=a(d["explained_variance_ratio"]),
-                tau_m=float(d["tau_m"]),
-                layout=FeatureLayout.from_dict(d["layout"]),
-            )
-        except (KeyError, TypeError, AttributeError) as exc:
-            raise EmbeddingError(f"malformed embedding spec ({exc!r})") from exc
-
-    def check_taxonomy(self, taxonomy: Taxonomy) -> None:
-        """Raise :class:`EmbeddingError` if ``taxonomy`` is not the one the spec was fitted on."""
-        if taxonomy.digest() != self.taxonomy_digest:
-            raise EmbeddingError(
-                "the embedding was fitted on taxonomy "
-                f"{self.taxonomy_digest[:12]}, but the data uses taxonomy {taxonomy.digest()[:12]} "
-                f"({taxonomy.num_classes} classes); class ids would mean different things. "
-                "Retrain on this data or load the data with the checkpoint's taxonomy."
-            )
+__all__ = [
+    "EDGE_FRAMES",
+    "EDGE_GEOMETRY_DIM",
+    "EDGE_RELATIONS",
+    "NODE_ENCODINGS",
+    "NODE_GEOMETRY_DIM",
+    "NODE_KEYS",
+    "TAU_PERCENTILES",
+    "VARIABILITIES",
+    "EdgeFrame",
+    "EdgeRelations",
+    "EmbeddingConfig",
+    "EmbeddingError",
+    "EmbeddingSpec",
+    "FeatureLayout",
+    "NodeEncoding",
+    "build_edges",
+    "collate_graphs",
+    "embed_nodes",
+    "fit_embedding",
+    "node_geometry",
+    "pair_distances",
+    "raw_node_vectors",
+    "scan_graph",
+    "unique_scans",
+    "with_labels",
+]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -315,6 +152,87 @@ def unique_scans(scans: Iterable[Scan]) -> list[Scan]:
     return out
 
 
+@dataclass(frozen=True)
+class _Projection:
+    """How raw (D,) node vectors become ``x``: ``(raw - mean) @ components`` (PCA), or as is.
+
+    Attributes:
+        mean: (D,) float64 mean raw node vector (zeros for binary).
+        components: (D, d) float64 orthonormal basis (columns), ``None`` for binary.
+        explained_variance_ratio: (d,) float64 share of variance kept per component.
+        dim: the projected length (d, or D for binary).
+    """
+
+    mean: NDArray[np.float64]
+    components: NDArray[np.float64] | None
+    explained_variance_ratio: NDArray[np.float64] | None
+    dim: int
+
+
+def _pca(raw: NDArray[np.float64], dim: int, level: str) -> _Projection:
+    """The leading ``dim`` principal components of the (M, D) raw node vectors.
+
+    An exact eigen-decomposition of the (D, D) covariance; each component's sign is fixed so
+    that its largest-magnitude entry is positive (a deterministic basis). A ``dim`` above D
+    keeps all D components and warns.
+    """
+    raw_dim = raw.shape[1]
+    mean = raw.mean(axis=0)
+    centred = raw - mean
+    cov = _matmul(centred.T, centred) / max(len(raw) - 1, 1)
+    evals_t, evecs_t = torch.linalg.eigh(torch.from_numpy(cov))
+    evals, evecs = evals_t.numpy(), evecs_t.numpy()
+    order = np.argsort(evals)[::-1]
+    evals, evecs = np.clip(evals[order], 0.0, None), evecs[:, order]
+    d = dim
+    if d > raw_dim:
+        warnings.warn(
+            f"PCA dim {d} exceeds the raw node vector length {raw_dim} at level "
+            f"{level!r}; keeping all {raw_dim} components",
+            stacklevel=3,  # the caller of fit_embedding
+        )
+        d = raw_dim
+    evecs = evecs[:, :d]
+    flip = np.sign(evecs[np.argmax(np.abs(evecs), axis=0), np.arange(d)])
+    components = np.ascontiguousarray(evecs * np.where(flip == 0, 1.0, flip))
+    total = float(evals.sum())
+    evr = evals[:d] / total if total > 0 else np.zeros(d)
+    return _Projection(mean, components, evr, d)
+
+
+def _resolve_tau(config: EmbeddingConfig, scans: Sequence[Scan]) -> float:
+    """tau in metres: ``config.tau_m``, or its percentile of the scans' pair distances."""
+    if config.tau_m is not None:
+        return float(config.tau_m)
+    dists = np.concatenate([pair_distances(s) for s in scans])
+    if dists.size == 0:
+        raise EmbeddingError(
+            "tau_percentile needs training scans with at least two objects; give tau_m instead"
+        )
+    return float(np.percentile(dists, float(config.tau_percentile)))  # type: ignore[arg-type]
+
+
+def _feature_layout(
+    config: EmbeddingConfig, taxonomy: Taxonomy, raw_dim: int, projected_dim: int
+) -> FeatureLayout:
+    """The layout of the tensors ``config`` makes on ``taxonomy`` (raw vectors of ``raw_dim``
+    values, projected to ``projected_dim``)."""
+    return FeatureLayout(
+        level=config.level,
+        num_groups=len(taxonomy.group_names(config.level)),
+        num_attributes=taxonomy.num_attributes if config.use_attributes else 0,
+        raw_dim=raw_dim,
+        encoding=config.encoding,
+        node_dim=projected_dim + (NODE_GEOMETRY_DIM if config.node_geometry else 0),
+        node_geometry=config.node_geometry,
+        num_relationships=taxonomy.num_relationships,
+        edge_dim=taxonomy.num_relationships * (2 if config.edge_relations == "both" else 1)
+        + EDGE_GEOMETRY_DIM,
+        edge_frame=config.edge_frame,
+        edge_relations=config.edge_relations,
+    )
+
+
 def fit_embedding(
     train_scans: Sequence[Scan], taxonomy: Taxonomy, config: EmbeddingConfig | None = None
 ) -> EmbeddingSpec:
@@ -336,72 +254,25 @@ def fit_embedding(
         raise EmbeddingError("fit_embedding needs at least one training scan")
     group_ids = np.asarray(taxonomy.group_ids(config.level), dtype=np.int64)
     num_groups = len(taxonomy.group_names(config.level))
-    num_attr = taxonomy.num_attributes if config.use_attributes else 0
     for s in scans:
         _check_scan(s, taxonomy.num_classes, taxonomy.num_attributes)
     raw = np.concatenate(
         [raw_node_vectors(s, group_ids, num_groups, config.use_attributes) for s in scans]
     )
     raw_dim = raw.shape[1]
-    components: NDArray[np.float64] | None = None
-    evr: NDArray[np.float64] | None = None
     if config.encoding == "pca":
-        mean = raw.mean(axis=0)
-        centred = raw - mean
-        cov = _matmul(centred.T, centred) / max(len(raw) - 1, 1)
-        evals_t, evecs_t = torch.linalg.eigh(torch.from_numpy(cov))
-        evals, evecs = evals_t.numpy(), evecs_t.numpy()
-        order = np.argsort(evals)[::-1]
-        evals, evecs = np.clip(evals[order], 0.0, None), evecs[:, order]
-        d = config.dim
-        if d > raw_dim:
-            warnings.warn(
-                f"PCA dim {d} exceeds the raw node vector length {raw_dim} at level "
-                f"{config.level!r}; keeping all {raw_dim} components",
-                stacklevel=2,
-            )
-            d = raw_dim
-        evecs = evecs[:, :d]
-        flip = np.sign(evecs[np.argmax(np.abs(evecs), axis=0), np.arange(d)])
-        components = np.ascontiguousarray(evecs * np.where(flip == 0, 1.0, flip))
-        total = float(evals.sum())
-        evr = evals[:d] / total if total > 0 else np.zeros(d)
-        node_dim = d
+        proj = _pca(raw, config.dim, config.level)
     else:
-        mean = np.zeros(raw_dim)
-        node_dim = raw_dim
-    if config.tau_m is not None:
-        tau = float(config.tau_m)
-    else:
-        dists = np.concatenate([pair_distances(s) for s in scans])
-        if dists.size == 0:
-            raise EmbeddingError(
-                "tau_percentile needs training scans with at least two objects; give tau_m instead"
-            )
-        tau = float(np.percentile(dists, float(config.tau_percentile)))  # type: ignore[arg-type]
-    layout = FeatureLayout(
-        level=config.level,
-        num_groups=num_groups,
-        num_attributes=num_attr,
-        raw_dim=raw_dim,
-        encoding=config.encoding,
-        node_dim=node_dim + (NODE_GEOMETRY_DIM if config.node_geometry else 0),
-        node_geometry=config.node_geometry,
-        num_relationships=taxonomy.num_relationships,
-        edge_dim=taxonomy.num_relationships * (2 if config.edge_relations == "both" else 1)
-        + EDGE_GEOMETRY_DIM,
-        edge_frame=config.edge_frame,
-        edge_relations=config.edge_relations,
-    )
+        proj = _Projection(np.zeros(raw_dim), None, None, raw_dim)
     return EmbeddingSpec(
         config=config,
         taxonomy_digest=taxonomy.digest(),
         group_ids=group_ids,
-        mean=mean,
-        components=components,
-        explained_variance_ratio=evr,
-        tau_m=tau,
-        layout=layout,
+        mean=proj.mean,
+        components=proj.components,
+        explained_variance_ratio=proj.explained_variance_ratio,
+        tau_m=_resolve_tau(config, scans),
+        layout=_feature_layout(config, taxonomy, raw_dim, proj.dim),
     )
 
 
