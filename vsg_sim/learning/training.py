@@ -21,16 +21,18 @@ RNG state of the caller is left untouched and two runs with one seed are identic
 processes they are bit-identical only with ``torch.set_num_threads(1)`` (what the CLIs set by
 default): with more threads, torch's CPU reductions change their summation order between runs
 (differences of ~1e-7 after two epochs, ~0.002 AUROC after a full run).
+
+:class:`TrainConfig` and its option names live in :mod:`vsg_sim.learning.training_config`;
+this module re-exports them.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
-from typing import Any, Literal
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -38,9 +40,8 @@ import torch.nn.functional as F
 from torch import Tensor
 from torch_geometric.data import Data
 
-from vsg_sim.data.labels import LabelConfig
 from vsg_sim.data.scene import Dataset
-from vsg_sim.data.taxonomy import Taxonomy, suggest
+from vsg_sim.data.taxonomy import Taxonomy
 from vsg_sim.learning.calibration import describe, fit_platt
 from vsg_sim.learning.dataset import (
     PairKey,
@@ -50,141 +51,45 @@ from vsg_sim.learning.dataset import (
     scene_graphs,
     split_scans,
 )
-from vsg_sim.learning.embedding import (
-    VARIABILITIES,
-    EmbeddingConfig,
-    EmbeddingSpec,
-    collate_graphs,
-    fit_embedding,
-)
+from vsg_sim.learning.embedding import VARIABILITIES, EmbeddingSpec, collate_graphs, fit_embedding
 from vsg_sim.learning.inference import predict_logits, predictions_from_logits
 from vsg_sim.learning.metrics import Predictions, choose_thresholds, mean_auroc, report
-from vsg_sim.learning.models import ChangeModel, build_model, model_class
+from vsg_sim.learning.models import ChangeModel, build_model
 from vsg_sim.learning.sampled_outcomes import attach_sampled_outcomes
+from vsg_sim.learning.training_config import (
+    CALIBRATIONS,
+    FUTURE_WEIGHTS,
+    PAIR_SETS,
+    POS_WEIGHTS,
+    SAMPLINGS,
+    Calibration,
+    FutureWeight,
+    PairSet,
+    PosWeight,
+    Sampling,
+    TrainConfig,
+)
 from vsg_sim.synth.sampled_outcomes import SampledOutcomes
 
-PosWeight = Literal["inverse", "sqrt", "none"]
-POS_WEIGHTS: tuple[PosWeight, ...] = ("inverse", "sqrt", "none")
-Sampling = Literal["uniform", "positives"]
-SAMPLINGS: tuple[Sampling, ...] = ("uniform", "positives")
-Calibration = Literal["platt", "none"]
-CALIBRATIONS: tuple[Calibration, ...] = ("platt", "none")
-FutureWeight = Literal["pair", "future"]
-FUTURE_WEIGHTS: tuple[FutureWeight, ...] = ("pair", "future")
-PairSet = Literal["all", "reference"]
-PAIR_SETS: tuple[PairSet, ...] = ("all", "reference")
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    """Everything a training run depends on (saved in the checkpoint).
-
-    Attributes:
-        model: registry name (:func:`vsg_sim.learning.models.model_names`).
-        model_kwargs: hyper-parameters passed to the model constructor (the input sizes come
-            from the fitted embedding).
-        embedding: node / edge embedding options.
-        labels: how change labels are derived.
-        epochs: maximum number of epochs.
-        batch_size: graphs (scan pairs) per step.
-        lr, weight_decay: Adam settings.
-        gamma: focal-loss focusing parameter (0 = cross-entropy; the paper uses 0.5).
-        pos_weight: positive-class weights from the training split: ``"sqrt"`` (default, the
-            square root of n_neg / n_pos), ``"inverse"`` (n_neg / n_pos, the paper; with 2 %
-            removals that is a weight of ~45, which overfit the label noise) or ``"none"``.
-        sampling: ``"uniform"`` shuffling, or ``"positives"`` importance sampling of pairs with
-            probability proportional to 1 + their number of positive labels.
-        patience: epochs without a better validation mean AUROC before stopping.
-        validation_fraction: if the data has no validation scenes, this share of the training
-            scenes (seeded, scene level) is held out instead.
-        seed: drives initialisation, dropout, shuffling, the fallback split and the
-            ``max_train_pairs`` subset.
-        calibration: ``"platt"`` (default): after training, a Platt map per variability is
-            fitted on the validation split (:mod:`vsg_sim.learning.calibration`; rankings unchanged,
-            probabilities calibrated); ``"none"``: raw sigmoid outputs. Non-trainable models
-            (class prior, oracle) are never recalibrated.
-        futures: labels per training reference -> rescan pair: 1 is the written rescan only;
-            K > 1 adds K - 1 further outcomes drawn from the synthetic generator's change
-            process (:mod:`vsg_sim.learning.sampled_outcomes`; needs ``train(futures=...)``). Pairs with
-            a rescan as source, validation and test keep their one realised outcome.
-        future_weight: ``"pair"`` (default): the K futures of a pair share its weight (1/K
-            each; the loss sees the pair's average label, batches hold ``batch_size`` pairs);
-            ``"future"``: every future counts as a pair of its own. Validation reference pairs
-            get the same K futures, each counted (early stopping and calibration see them).
-        pairs: ``"all"`` (default) ordered scan pairs of the training scenes, or only the
-            ``"reference"`` -> rescan pairs (the pairs futures exist for).
-    """
-
-    model: str = "deltavsg"
-    model_kwargs: Mapping[str, Any] = field(default_factory=dict)
-    embedding: EmbeddingConfig = field(default_factory=EmbeddingConfig)
-    labels: LabelConfig = field(default_factory=LabelConfig)
-    epochs: int = 30
-    batch_size: int = 16
-    lr: float = 3e-3
-    weight_decay: float = 0.0
-    gamma: float = 0.5
-    pos_weight: PosWeight = "sqrt"
-    sampling: Sampling = "uniform"
-    patience: int = 6
-    validation_fraction: float = 0.15
-    seed: int = 0
-    calibration: Calibration = "platt"
-    futures: int = 1
-    future_weight: FutureWeight = "pair"
-    pairs: PairSet = "all"
-
-    def __post_init__(self) -> None:
-        model_class(self.model)  # raises with suggestions
-        for name in ("epochs", "batch_size", "patience", "futures"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise TrainingError(f"TrainConfig.{name} must be a positive integer, got {v!r}")
-        if not (math.isfinite(self.lr) and self.lr > 0):
-            raise TrainingError(f"TrainConfig.lr must be > 0, got {self.lr!r}")
-        if not (math.isfinite(self.weight_decay) and self.weight_decay >= 0):
-            raise TrainingError(f"TrainConfig.weight_decay must be >= 0, got {self.weight_decay!r}")
-        if not (math.isfinite(self.gamma) and self.gamma >= 0):
-            raise TrainingError(f"TrainConfig.gamma must be >= 0, got {self.gamma!r}")
-        if self.pos_weight not in POS_WEIGHTS:
-            raise TrainingError(suggest(str(self.pos_weight), list(POS_WEIGHTS), "pos_weight"))
-        if self.sampling not in SAMPLINGS:
-            raise TrainingError(suggest(str(self.sampling), list(SAMPLINGS), "sampling"))
-        if self.future_weight not in FUTURE_WEIGHTS:
-            raise TrainingError(
-                suggest(str(self.future_weight), list(FUTURE_WEIGHTS), "future_weight")
-            )
-        if self.pairs not in PAIR_SETS:
-            raise TrainingError(suggest(str(self.pairs), list(PAIR_SETS), "pairs"))
-        if self.calibration not in CALIBRATIONS:
-            raise TrainingError(suggest(str(self.calibration), list(CALIBRATIONS), "calibration"))
-        if not 0.0 < self.validation_fraction < 1.0:
-            raise TrainingError(
-                f"TrainConfig.validation_fraction must lie in (0, 1), got {self.validation_fraction}"
-            )
-        if not isinstance(self.embedding, EmbeddingConfig):
-            raise TrainingError("TrainConfig.embedding must be an EmbeddingConfig")
-        if not isinstance(self.labels, LabelConfig):
-            raise TrainingError("TrainConfig.labels must be a LabelConfig")
-        object.__setattr__(self, "model_kwargs", dict(self.model_kwargs))
-
-    def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
-        d["model_kwargs"] = dict(self.model_kwargs)
-        return d
-
-    @staticmethod
-    def from_dict(d: Mapping[str, Any]) -> TrainConfig:
-        d = dict(d)
-        known = {f.name for f in dataclasses.fields(TrainConfig)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise TrainingError(f"unknown TrainConfig fields {unknown}")
-        if "embedding" in d:
-            d["embedding"] = EmbeddingConfig(**d["embedding"])
-        if "labels" in d:
-            d["labels"] = LabelConfig(**d["labels"])
-        return TrainConfig(**d)
+__all__ = [
+    "CALIBRATIONS",
+    "FUTURE_WEIGHTS",
+    "PAIR_SETS",
+    "POS_WEIGHTS",
+    "SAMPLINGS",
+    "Calibration",
+    "FutureWeight",
+    "PairSet",
+    "PosWeight",
+    "Sampling",
+    "TrainConfig",
+    "TrainResult",
+    "fit_graphs",
+    "focal_loss",
+    "positive_weights",
+    "source_groups",
+    "train",
+]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -339,6 +244,59 @@ def _forward_groups(model: ChangeModel, groups: Sequence[_Group]) -> tuple[Tenso
     return logits[rows], y, mask
 
 
+@dataclass
+class _EarlyStopping:
+    """The best epoch by validation mean AUROC, its weights, and the epochs since it."""
+
+    patience: int
+    score: float = -math.inf
+    epoch: int = 0
+    state: dict[str, Tensor] | None = None
+    bad: int = 0
+
+    def update(self, model: ChangeModel, score: float, epoch: int) -> bool:
+        """Record ``epoch``'s ``score`` (its weights if it is the best); True: stop now."""
+        if score > self.score + 1e-4 or self.state is None:
+            self.score, self.epoch, self.bad = score, epoch, 0
+            self.state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+            return False
+        self.bad += 1
+        return self.bad >= self.patience
+
+
+def _epoch_order(groups: Sequence[_Group], sampling: Sampling, gen: torch.Generator) -> list[int]:
+    """The source graphs of one epoch: a seeded permutation, or (``"positives"``) a draw with
+    replacement weighted by the pairs' 1 + positives."""
+    if sampling == "positives":
+        weights = torch.tensor([g.pairs + g.positives for g in groups])
+        order = torch.multinomial(weights, len(groups), replacement=True, generator=gen)
+    else:
+        order = torch.randperm(len(groups), generator=gen)
+    return list(order.tolist())
+
+
+def _train_epoch(
+    model: ChangeModel,
+    opt: torch.optim.Optimizer,
+    groups: Sequence[_Group],
+    order: Sequence[int],
+    config: TrainConfig,
+    pos_weight: Tensor,
+) -> float:
+    """One pass of Adam steps over ``order``; returns the mean batch loss."""
+    model.train()
+    total, steps = 0.0, 0
+    for chunk in _batches(groups, order, config.batch_size):
+        opt.zero_grad(set_to_none=True)
+        logits, y, mask = _forward_groups(model, [groups[g] for g in chunk])
+        loss = focal_loss(logits, y, mask, config.gamma, pos_weight)
+        loss.backward()
+        opt.step()
+        total += float(loss.detach())
+        steps += 1
+    return total / max(steps, 1)
+
+
 def fit_graphs(
     model: ChangeModel,
     train_graphs: Sequence[Data],
@@ -380,8 +338,7 @@ def fit_graphs(
     val = _group(val_graphs, val_groups)
     val_chunks = [list(range(i, min(i + 64, len(val)))) for i in range(0, len(val), 64)]
     history: list[dict[str, float]] = []
-    best, best_epoch, best_state, bad = -math.inf, 0, None, 0
-    weights = torch.tensor([g.pairs + g.positives for g in groups])
+    best = _EarlyStopping(config.patience)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(config.seed)
         model.reset_parameters()
@@ -396,46 +353,25 @@ def fit_graphs(
         )
         for epoch in bar:
             t0 = time.perf_counter()
-            model.train()
-            if config.sampling == "positives":
-                order = torch.multinomial(weights, len(groups), replacement=True, generator=gen)
-            else:
-                order = torch.randperm(len(groups), generator=gen)
-            total, steps = 0.0, 0
-            for chunk in _batches(groups, order.tolist(), config.batch_size):
-                opt.zero_grad(set_to_none=True)
-                logits, y, mask = _forward_groups(model, [groups[g] for g in chunk])
-                loss = focal_loss(logits, y, mask, config.gamma, w)
-                loss.backward()
-                opt.step()
-                total += float(loss.detach())
-                steps += 1
+            order = _epoch_order(groups, config.sampling, gen)
+            loss = _train_epoch(model, opt, groups, order, config, w)
             val_auc = _val_auroc(model, val, val_chunks)
-            rec = {
-                "epoch": epoch,
-                "loss": total / max(steps, 1),
-                "val_auroc": val_auc,
-                "seconds": time.perf_counter() - t0,
-            }
+            seconds = time.perf_counter() - t0
+            rec = {"epoch": epoch, "loss": loss, "val_auroc": val_auc, "seconds": seconds}
             history.append(rec)
-            bar.set_postfix(loss=f"{rec['loss']:.4f}", val_auroc=f"{val_auc:.4f}")
+            bar.set_postfix(loss=f"{loss:.4f}", val_auroc=f"{val_auc:.4f}")
             if log is not None:
                 log(
-                    f"epoch {epoch:3d}  loss {rec['loss']:.4f}  val mean AUROC {val_auc:.4f}  "
-                    f"({rec['seconds']:.1f} s)"
+                    f"epoch {epoch:3d}  loss {loss:.4f}  val mean AUROC {val_auc:.4f}  "
+                    f"({seconds:.1f} s)"
                 )
-            if val_auc > best + 1e-4 or best_state is None:
-                best, best_epoch, bad = val_auc, epoch, 0
-                best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
-            else:
-                bad += 1
-                if bad >= config.patience:
-                    break
+            if best.update(model, val_auc, epoch):
+                break
         bar.close()
-    if best_state is not None:
-        model.load_state_dict(best_state)
+    if best.state is not None:
+        model.load_state_dict(best.state)
     model.eval()
-    return history, best_epoch, w.tolist()
+    return history, best.epoch, w.tolist()
 
 
 @torch.no_grad()
@@ -455,6 +391,92 @@ def source_groups(keys: Sequence[PairKey]) -> list[int]:
     """One id per pair, equal for pairs with the same source scan."""
     index: dict[tuple[str, str], int] = {}
     return [index.setdefault((k.scene_id, k.source_id), len(index)) for k in keys]
+
+
+@dataclass(frozen=True)
+class _TrainingData:
+    """The fitted embedding and the labelled graphs of one run, with their pairs.
+
+    ``train_graphs`` / ``val_graphs`` hold one graph per labelled outcome (with ``futures``,
+    K per reference pair), ``train_keys`` / ``val_keys`` their pairs; ``num_train_pairs`` is
+    the number of training scan pairs before futures were attached.
+    """
+
+    spec: EmbeddingSpec
+    train_graphs: list[Data]
+    train_keys: list[PairKey]
+    val_graphs: list[Data]
+    val_keys: list[PairKey]
+    num_train_pairs: int
+
+
+def _training_data(
+    splits: Splits,
+    taxonomy: Taxonomy,
+    config: TrainConfig,
+    max_train_pairs: int | None,
+    futures: SampledOutcomes | None,
+) -> _TrainingData:
+    """Fit the embedding on the training scans, then label the training (a seeded subset of
+    ``max_train_pairs``, plus futures) and validation pairs (:func:`train`)."""
+    spec = fit_embedding(split_scans(splits.train), taxonomy, config.embedding)
+    train_graphs, train_keys = scene_graphs(
+        splits.train, spec, config.labels, reference_source_only=config.pairs == "reference"
+    )
+    if max_train_pairs is not None and max_train_pairs < len(train_graphs):
+        keep = np.sort(
+            np.random.default_rng(config.seed).choice(
+                len(train_graphs), size=max(max_train_pairs, 1), replace=False
+            )
+        )
+        train_graphs = [train_graphs[i] for i in keep]
+        train_keys = [train_keys[i] for i in keep]
+    n_pairs = len(train_graphs)
+    if config.futures > 1:
+        if futures is None:
+            raise TrainingError(
+                f"TrainConfig.futures={config.futures} needs the generator's futures: pass "
+                "futures=vsg_sim.learning.sampled_outcomes.load_sampled_outcomes(root, K - 1, seed)"
+            )
+        train_graphs, train_keys = attach_sampled_outcomes(
+            train_graphs, train_keys, futures, config.futures, config.future_weight
+        )
+    val_graphs, val_keys = scene_graphs(splits.validation, spec, config.labels)
+    if config.futures > 1 and futures is not None:
+        # every future a pair of its own: early stopping and calibration see K outcomes
+        val_graphs, val_keys = attach_sampled_outcomes(
+            val_graphs, val_keys, futures, config.futures, "future"
+        )
+    return _TrainingData(spec, train_graphs, train_keys, val_graphs, val_keys, n_pairs)
+
+
+def _describe_data(splits: Splits, data: _TrainingData, config: TrainConfig) -> str:
+    """One line on the splits, the pairs and the embedding (the run's first log line)."""
+    spec = data.spec
+    return (
+        f"{len(splits.train)} train / {len(splits.validation)} validation / {len(splits.test)} "
+        f"test scenes{' (validation held out of train)' if splits.held_out_from_train else ''}; "
+        f"{data.num_train_pairs} train pairs"
+        + (f" ({len(data.train_graphs)} labelled futures)" if config.futures > 1 else "")
+        + f", {len(data.val_graphs)} validation pairs"
+        + (" (with futures)" if config.futures > 1 else "")
+        + "; "
+        f"tau {spec.tau_m:.2f} m; node dim {spec.node_dim}, edge dim {spec.edge_dim}"
+    )
+
+
+def _calibrated_predictions(
+    model: ChangeModel, val_graphs: Sequence[Data], config: TrainConfig, say: Callable[[str], None]
+) -> Predictions:
+    """Validation predictions of the trained model, after fitting its Platt calibration on
+    them (``config.calibration == "platt"``, trainable models only)."""
+    logits, y, mask, gid = predict_logits(model, val_graphs)
+    if config.calibration == "platt" and type(model).trainable:
+        calibration = fit_platt(logits, y, mask)
+        model.set_calibration(calibration)
+        logits = logits * calibration[0] + calibration[1]  # what the model now outputs
+        say(f"calibration (Platt, validation): {describe(calibration, VARIABILITIES)}")
+    return predictions_from_logits(logits, y, mask, gid)
 
 
 def train(
@@ -488,69 +510,26 @@ def train(
     t0 = time.perf_counter()
     say = log or (lambda _msg: None)
     splits = make_splits(dataset, config.validation_fraction, config.seed)
-    spec = fit_embedding(split_scans(splits.train), taxonomy, config.embedding)
-    train_graphs, train_keys = scene_graphs(
-        splits.train, spec, config.labels, reference_source_only=config.pairs == "reference"
-    )
-    if max_train_pairs is not None and max_train_pairs < len(train_graphs):
-        keep = np.sort(
-            np.random.default_rng(config.seed).choice(
-                len(train_graphs), size=max(max_train_pairs, 1), replace=False
-            )
-        )
-        train_graphs = [train_graphs[i] for i in keep]
-        train_keys = [train_keys[i] for i in keep]
-    n_pairs = len(train_graphs)
-    if config.futures > 1:
-        if futures is None:
-            raise TrainingError(
-                f"TrainConfig.futures={config.futures} needs the generator's futures: pass "
-                "futures=vsg_sim.learning.sampled_outcomes.load_sampled_outcomes(root, K - 1, seed)"
-            )
-        train_graphs, train_keys = attach_sampled_outcomes(
-            train_graphs, train_keys, futures, config.futures, config.future_weight
-        )
-    val_graphs, val_keys = scene_graphs(splits.validation, spec, config.labels)
-    if config.futures > 1 and futures is not None:
-        # every future a pair of its own: early stopping and calibration see K outcomes
-        val_graphs, val_keys = attach_sampled_outcomes(
-            val_graphs, val_keys, futures, config.futures, "future"
-        )
-    say(
-        f"{len(splits.train)} train / {len(splits.validation)} validation / {len(splits.test)} "
-        f"test scenes{' (validation held out of train)' if splits.held_out_from_train else ''}; "
-        f"{n_pairs} train pairs"
-        + (f" ({len(train_graphs)} labelled futures)" if config.futures > 1 else "")
-        + f", {len(val_graphs)} validation pairs"
-        + (" (with futures)" if config.futures > 1 else "")
-        + "; "
-        f"tau {spec.tau_m:.2f} m; node dim {spec.node_dim}, edge dim {spec.edge_dim} "
-        f"({time.perf_counter() - t0:.1f} s)"
-    )
+    data = _training_data(splits, taxonomy, config, max_train_pairs, futures)
+    say(f"{_describe_data(splits, data, config)} ({time.perf_counter() - t0:.1f} s)")
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(config.seed)
-        model = build_model(config.model, spec.layout, **config.model_kwargs)
+        model = build_model(config.model, data.spec.layout, **config.model_kwargs)
     history, best_epoch, w = fit_graphs(
         model,
-        train_graphs,
-        val_graphs,
+        data.train_graphs,
+        data.val_graphs,
         config,
         progress,
         log,
-        train_groups=source_groups(train_keys),
-        val_groups=source_groups(val_keys),
+        train_groups=source_groups(data.train_keys),
+        val_groups=source_groups(data.val_keys),
     )
-    logits, y, mask, gid = predict_logits(model, val_graphs)
-    if config.calibration == "platt" and type(model).trainable:
-        calibration = fit_platt(logits, y, mask)
-        model.set_calibration(calibration)
-        logits = logits * calibration[0] + calibration[1]  # what the model now outputs
-        say(f"calibration (Platt, validation): {describe(calibration, VARIABILITIES)}")
-    val_preds = predictions_from_logits(logits, y, mask, gid)
+    val_preds = _calibrated_predictions(model, data.val_graphs, config, say)
     thresholds = choose_thresholds(val_preds)
     return TrainResult(
         model=model,
-        spec=spec,
+        spec=data.spec,
         config=config,
         taxonomy_digest=taxonomy.digest(),
         history=history,
@@ -560,5 +539,5 @@ def train(
         seconds=time.perf_counter() - t0,
         pos_weight=w,
         splits=splits,
-        num_train_pairs=n_pairs,
+        num_train_pairs=data.num_train_pairs,
     )
