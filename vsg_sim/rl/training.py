@@ -178,34 +178,13 @@ def train_ppo(config: PPOConfig, out: Path | str, progress: bool = True) -> Trai
     """Train MaskablePPO with the object-set policy; write the policy files into ``out``."""
     sb3c = require_sb3()
     import torch
-    from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
     from vsg_sim.rl.policy import object_set_policy_class
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(1)  # tiny networks: threads only add noise and contention
-    from vsg_sim.rl.factory import precompute_variability
-
-    table = (
-        None
-        if config.variability is None
-        else precompute_variability(
-            config.variability,
-            dataset=config.dataset,
-            split=config.split,
-            max_objects=config.max_objects,
-        )
-    )  # each scan predicted once, for every env (and no model in subprocess workers)
-    fns = [_MakeTrainingEnv(config, rank, table) for rank in range(config.n_envs)]
-    inner = (
-        DummyVecEnv(fns)  # type: ignore[arg-type]
-        if config.vec == "dummy"
-        else SubprocVecEnv(fns, start_method="spawn")  # type: ignore[arg-type]
-    )
-    venv = VecMonitor(inner)
-    venv.seed(config.seed)
+    venv = _training_envs(config)
     probe = venv.observation_space.shape
     f, with_var = _object_features(config)
     if probe is None or (probe[0] - 1) != config.max_objects * f:
@@ -231,6 +210,56 @@ def train_ppo(config: PPOConfig, out: Path | str, progress: bool = True) -> Trai
         verbose=0,
     )
     distances: list[float] = []
+    t0 = time.perf_counter()
+    model.learn(
+        total_timesteps=config.timesteps,
+        callback=_progress_callback(config.timesteps, progress, distances),
+    )
+    wall = time.perf_counter() - t0
+    venv.close()
+    mean_last = float(np.nanmean(distances[-100:])) if distances else math.nan
+    _save_policy(out, model, _policy_card(config, model, len(distances), wall, mean_last))
+    return TrainResult(
+        out=out,
+        timesteps=int(model.num_timesteps),
+        wall_s=wall,
+        episodes=len(distances),
+        mean_distance_last_100=mean_last,
+    )
+
+
+def _training_envs(config: PPOConfig) -> Any:
+    """The monitored, seeded vector env of ``config.n_envs`` training envs (one process, or
+    one subprocess each), all sharing one precomputed variability table."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
+
+    from vsg_sim.rl.factory import precompute_variability
+
+    table = (
+        None
+        if config.variability is None
+        else precompute_variability(
+            config.variability,
+            dataset=config.dataset,
+            split=config.split,
+            max_objects=config.max_objects,
+        )
+    )  # each scan predicted once, for every env (and no model in subprocess workers)
+    fns = [_MakeTrainingEnv(config, rank, table) for rank in range(config.n_envs)]
+    inner = (
+        DummyVecEnv(fns)  # type: ignore[arg-type]
+        if config.vec == "dummy"
+        else SubprocVecEnv(fns, start_method="spawn")  # type: ignore[arg-type]
+    )
+    venv = VecMonitor(inner)
+    venv.seed(config.seed)
+    return venv
+
+
+def _progress_callback(total: int, progress: bool, distances: list[float]) -> Any:
+    """An sb3 callback that appends every finished episode's total distance to ``distances``
+    and shows a progress bar (``progress``) with the mean of the last 100."""
+    from stable_baselines3.common.callbacks import BaseCallback
 
     class Progress(BaseCallback):
         def __init__(self) -> None:
@@ -240,7 +269,7 @@ def train_ppo(config: PPOConfig, out: Path | str, progress: bool = True) -> Trai
         def _on_training_start(self) -> None:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=config.timesteps, desc="ppo", unit="step", disable=not progress)
+            self.bar = tqdm(total=total, desc="ppo", unit="step", disable=not progress)
 
         def _on_step(self) -> bool:
             for info in self.locals.get("infos", ()):
@@ -254,33 +283,36 @@ def train_ppo(config: PPOConfig, out: Path | str, progress: bool = True) -> Trai
         def _on_training_end(self) -> None:
             self.bar.close()
 
-    t0 = time.perf_counter()
-    model.learn(total_timesteps=config.timesteps, callback=Progress())
-    wall = time.perf_counter() - t0
-    venv.close()
-    network = model.policy.mlp_extractor.network
-    torch.save(network.state_dict(), out / "policy.pt.tmp")
-    (out / "policy.pt.tmp").replace(out / "policy.pt")
-    model.save(out / "model.zip")
-    mean_last = float(np.nanmean(distances[-100:])) if distances else math.nan
-    card: dict[str, Any] = {
+    return Progress()
+
+
+def _policy_card(
+    config: PPOConfig, model: Any, episodes: int, wall: float, mean_last: float
+) -> dict[str, Any]:
+    """``policy.json``: the network's sizes, the config, the run's figures and versions."""
+    f, with_var = _object_features(config)
+    return {
         "format": POLICY_FORMAT,
         "network": {"object_features": f, "with_variability": with_var, "hidden": config.hidden},
         "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(config).items()},
         "timesteps": int(model.num_timesteps),
-        "episodes": len(distances),
+        "episodes": episodes,
         "wall_s": round(wall, 1),
         "mean_distance_last_100": None if math.isnan(mean_last) else round(mean_last, 3),
         "versions": _versions(),
     }
+
+
+def _save_policy(out: Path, model: Any, card: dict[str, Any]) -> None:
+    """``policy.pt`` (the network's weights, written atomically), ``model.zip`` (the whole
+    sb3 model) and ``policy.json`` (``card``)."""
+    import torch
+
+    network = model.policy.mlp_extractor.network
+    torch.save(network.state_dict(), out / "policy.pt.tmp")
+    (out / "policy.pt.tmp").replace(out / "policy.pt")
+    model.save(out / "model.zip")
     atomic_write_text(out / "policy.json", json.dumps(card, indent=2) + "\n")
-    return TrainResult(
-        out=out,
-        timesteps=int(model.num_timesteps),
-        wall_s=wall,
-        episodes=len(distances),
-        mean_distance_last_100=mean_last,
-    )
 
 
 def _object_features(config: PPOConfig) -> tuple[int, bool]:
