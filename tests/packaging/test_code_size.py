@@ -23,10 +23,6 @@ SOURCE_FOLDERS = ("vsg_sim", "envs", "planners")
 #: removes each entry as its function is split; nothing is to be added here.
 ALLOWED_LONG_FUNCTIONS = frozenset(
     {
-        ("vsg_sim/benchmark/episodes.py", "run_episode"),
-        ("vsg_sim/benchmark/report.py", "format_benchmark_summary"),
-        ("vsg_sim/benchmark/runner.py", "_run"),
-        ("vsg_sim/benchmark/summary.py", "summarise"),
         ("vsg_sim/cli/experiments.py", "build_parser"),
         ("vsg_sim/learning/experiments/paper.py", "run_experiments"),
     }

@@ -52,10 +52,7 @@ def _pct(x: float) -> str:
 
 
 def format_benchmark_summary(summary: dict[str, Any], config: BenchmarkConfig) -> str:
-    """The Markdown tables of the benchmark."""
-    planners = list(config.planners)
-    ns = sorted({int(n) for p in summary["distance_to_n"].values() for n in p})
-    first = summary["distance_to_n"][planners[0]]
+    """The Markdown tables of the benchmark: distances per n, against Coverage, comparisons."""
     paid = "driven" if config.protocol.metric == "driven" else "charged"
     lines = [
         f"Protocol `{protocol_preset(config.protocol)}`: {config.protocol.describe()}.",
@@ -65,6 +62,29 @@ def format_benchmark_summary(summary: dict[str, Any], config: BenchmarkConfig) -
         "",
         f"Mean +- std distance (m) {paid} until the n-th change was found (successful episodes):",
         "",
+        *_distance_table(summary, list(config.planners)),
+        *_coverage_table(summary.get("vs_coverage")),
+        *_own_planner_lines(summary),
+    ]
+    if config.protocol.sensing == "viewpoint":
+        lines += [
+            "",
+            "With viewpoint sensing the oracle (the shortest path over n changed objects) is no "
+            "lower bound: a planner sees changes on the way; shares of the possible saving are "
+            "left out where the oracle is not the shortest.",
+        ]
+    lines.append("")
+    lines.append(
+        f"Wall time {summary.get('wall_s', 0):.0f} s, peak RSS {summary.get('peak_rss_mb', 0):.0f} MB."
+    )
+    return "\n".join(lines)
+
+
+def _distance_table(summary: dict[str, Any], planners: list[str]) -> list[str]:
+    """Mean +- std distance per planner and n, with the trial counts and success rates."""
+    ns = sorted({int(n) for p in summary["distance_to_n"].values() for n in p})
+    first = summary["distance_to_n"][planners[0]]
+    lines = [
         "| planner | " + " | ".join(f"n={n}" for n in ns) + " | success |",
         "|---|" + "---|" * len(ns) + "---|",
         "| trials | " + " | ".join(str(first[str(n)]["trials"]) for n in ns) + " | |",
@@ -81,29 +101,41 @@ def format_benchmark_summary(summary: dict[str, Any], config: BenchmarkConfig) -
             + " | ".join(cells)
             + f" | {100 * summary['success_rate'][p]:.0f}% |"
         )
-    vs = summary.get("vs_coverage")
-    if vs:
-        lines += [
-            "",
-            "Against Coverage, over trials where both found n (95% bootstrap CI):",
-            "",
-            "| planner | shorter than Coverage | ties | D_cov / D_p (mean) | 1 - D_p / D_cov (mean) | 1 - sum D_p / sum D_cov | share of possible saving |",
-            "|---|---|---|---|---|---|---|",
-        ]
+    return lines
 
-        def fmt(e: dict[str, Any], pct: bool = False) -> str:
-            if e["trials"] == 0 or e["value"] is None or not np.isfinite(e["value"]):
-                return "-"
-            k = 100.0 if pct else 1.0
-            suffix = "%" if pct else ""
-            return f"{k * e['value']:.1f}{suffix} [{k * e['ci95'][0]:.1f}, {k * e['ci95'][1]:.1f}]"
 
-        for p, e in vs.items():
-            saving = fmt(e["saving_fraction"], pct=True) if "saving_fraction" in e else "-"
-            lines.append(
-                f"| {_label(p)} | {fmt(e['shorter_than_coverage'], pct=True)} | {_pct(e['ties_with_coverage'])} | {fmt(e['speedup_ratio_mean'])} | "
-                f"{fmt(e['speedup_percent_mean'], pct=True)} | {fmt(e['speedup_percent_of_sums'], pct=True)} | {saving} |"
-            )
+def _estimate(e: dict[str, Any], pct: bool = False) -> str:
+    """``value [low, high]`` of a bootstrap estimate (``-`` where undefined)."""
+    if e["trials"] == 0 or e["value"] is None or not np.isfinite(e["value"]):
+        return "-"
+    k = 100.0 if pct else 1.0
+    suffix = "%" if pct else ""
+    return f"{k * e['value']:.1f}{suffix} [{k * e['ci95'][0]:.1f}, {k * e['ci95'][1]:.1f}]"
+
+
+def _coverage_table(vs: dict[str, Any] | None) -> list[str]:
+    """Each planner against Coverage over the trials where both found n."""
+    if not vs:
+        return []
+    lines = [
+        "",
+        "Against Coverage, over trials where both found n (95% bootstrap CI):",
+        "",
+        "| planner | shorter than Coverage | ties | D_cov / D_p (mean) | 1 - D_p / D_cov (mean) | 1 - sum D_p / sum D_cov | share of possible saving |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for p, e in vs.items():
+        saving = _estimate(e["saving_fraction"], pct=True) if "saving_fraction" in e else "-"
+        lines.append(
+            f"| {_label(p)} | {_estimate(e['shorter_than_coverage'], pct=True)} | {_pct(e['ties_with_coverage'])} | {_estimate(e['speedup_ratio_mean'])} | "
+            f"{_estimate(e['speedup_percent_mean'], pct=True)} | {_estimate(e['speedup_percent_of_sums'], pct=True)} | {saving} |"
+        )
+    return lines
+
+
+def _own_planner_lines(summary: dict[str, Any]) -> list[str]:
+    """The project's planner against VSG-Planner and against expected_distance."""
+    lines: list[str] = []
     own = summary.get("own_vs_vsg")
     if own:
         e = own["metres_saved_per_trial"]
@@ -124,18 +156,7 @@ def format_benchmark_summary(summary: dict[str, Any], config: BenchmarkConfig) -
             f"{OWN_PLANNER} vs expected_distance: saves {e['value']:.3f} m per trial "
             f"[{e['ci95'][0]:.3f}, {e['ci95'][1]:.3f}]"
         )
-    if config.protocol.sensing == "viewpoint":
-        lines += [
-            "",
-            "With viewpoint sensing the oracle (the shortest path over n changed objects) is no "
-            "lower bound: a planner sees changes on the way; shares of the possible saving are "
-            "left out where the oracle is not the shortest.",
-        ]
-    lines.append("")
-    lines.append(
-        f"Wall time {summary.get('wall_s', 0):.0f} s, peak RSS {summary.get('peak_rss_mb', 0):.0f} MB."
-    )
-    return "\n".join(lines)
+    return lines
 
 
 def write_outputs(

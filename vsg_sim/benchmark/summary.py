@@ -31,15 +31,47 @@ def _distance_table(
 
 
 def summarise(results: Sequence[EpisodeResult], config: BenchmarkConfig) -> dict[str, Any]:
-    """Every figure of the benchmark (see :mod:`vsg_sim.benchmark.metrics`)."""
+    """Every figure of the benchmark (see :mod:`vsg_sim.benchmark.metrics`).
+
+    One seeded generator draws every bootstrap, in the order of the figures below, so the same
+    seed gives the same intervals."""
     rng = np.random.default_rng(config.seed)
     planners = list(config.planners)
     ns, table = _distance_table(results, planners)
-    ns_arr = np.array(ns)
+    out: dict[str, Any] = {
+        "protocol": config.protocol.describe(),
+        "trials": len(ns),
+        "pairs": len({r.pair for r in results}),
+        "episodes": len(results),
+        "distance_to_n": _per_n(table, np.array(ns), planners, config.n_values),
+        "success_rate": {p: round(float(np.isfinite(table[p]).mean()), 4) for p in planners},
+        "mean_episode_wall_ms": {
+            p: round(1000 * float(np.mean([r.wall_s for r in results if r.planner == p])), 2)
+            for p in planners
+        },
+    }
+    if "coverage" in table:
+        out["vs_coverage"] = _vs_coverage(table, planners, rng)
+    if OWN_PLANNER in table and "vsg" in table:
+        out["own_vs_vsg"] = _own_vs_vsg(table, rng)
+    if OWN_PLANNER in table and "expected_distance" in table and OWN_PLANNER != "expected_distance":
+        # what the observation updates buy over the same planner with fixed probabilities
+        out["own_vs_expected_distance"] = {
+            "metres_saved_per_trial": bm.paired_difference(
+                table[OWN_PLANNER], table["expected_distance"], rng
+            ).as_dict()
+        }
+    return out
+
+
+def _per_n(
+    table: dict[str, np.ndarray], ns: np.ndarray, planners: list[str], n_values: Sequence[int]
+) -> dict[str, dict[str, Any]]:
+    """Per planner and n: trials, success, mean / std and quartiles of the distance."""
     per_n: dict[str, dict[str, Any]] = defaultdict(dict)
     for p in planners:
-        for n in config.n_values:
-            sel = ns_arr == n
+        for n in n_values:
+            sel = ns == n
             if not sel.any():
                 continue
             d = table[p][sel]
@@ -54,68 +86,54 @@ def summarise(results: Sequence[EpisodeResult], config: BenchmarkConfig) -> dict
                 "median": None if quartiles[1] is None else round(float(quartiles[1]), 3),
                 "q75": None if quartiles[2] is None else round(float(quartiles[2]), 3),
             }
+    return per_n
+
+
+def _vs_coverage(
+    table: dict[str, np.ndarray], planners: list[str], rng: np.random.Generator
+) -> dict[str, Any]:
+    """Each planner against Coverage: shorter, ties, speed-ups, share of the possible saving."""
+    cov = table["coverage"]
+    vs: dict[str, Any] = {}
+    for p in planners:
+        if p == "coverage":
+            continue
+        share, ties = bm.share_shorter(table[p], cov, rng)
+        sp = bm.speedups(table[p], cov, rng)
+        entry: dict[str, Any] = {
+            "shorter_than_coverage": share.as_dict(),
+            "ties_with_coverage": ties,
+            "speedup_ratio_mean": sp["ratio_mean"].as_dict(),
+            "speedup_percent_mean": sp["percent_mean"].as_dict(),
+            "speedup_percent_of_sums": sp["percent_of_sums"].as_dict(),
+        }
+        if "oracle" in table:
+            entry["saving_fraction"] = bm.saving_fraction(
+                table[p], cov, table["oracle"], rng
+            ).as_dict()
+        vs[p] = entry
+    return vs
+
+
+def _own_vs_vsg(table: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, Any]:
+    """The project's planner against VSG-Planner: metres saved, shorter, saving share."""
     out: dict[str, Any] = {
-        "protocol": config.protocol.describe(),
-        "trials": len(ns),
-        "pairs": len({r.pair for r in results}),
-        "episodes": len(results),
-        "distance_to_n": per_n,
-        "success_rate": {p: round(float(np.isfinite(table[p]).mean()), 4) for p in planners},
-        "mean_episode_wall_ms": {
-            p: round(1000 * float(np.mean([r.wall_s for r in results if r.planner == p])), 2)
-            for p in planners
-        },
+        "metres_saved_per_trial": bm.paired_difference(
+            table[OWN_PLANNER], table["vsg"], rng
+        ).as_dict(),
+        "shorter_than_vsg": bm.share_shorter(table[OWN_PLANNER], table["vsg"], rng)[0].as_dict(),
     }
-    if "coverage" in table:
-        cov = table["coverage"]
-        vs: dict[str, Any] = {}
-        for p in planners:
-            if p == "coverage":
-                continue
-            share, ties = bm.share_shorter(table[p], cov, rng)
-            sp = bm.speedups(table[p], cov, rng)
-            entry: dict[str, Any] = {
-                "shorter_than_coverage": share.as_dict(),
-                "ties_with_coverage": ties,
-                "speedup_ratio_mean": sp["ratio_mean"].as_dict(),
-                "speedup_percent_mean": sp["percent_mean"].as_dict(),
-                "speedup_percent_of_sums": sp["percent_of_sums"].as_dict(),
-            }
-            if "oracle" in table:
-                entry["saving_fraction"] = bm.saving_fraction(
-                    table[p], cov, table["oracle"], rng
-                ).as_dict()
-            vs[p] = entry
-        out["vs_coverage"] = vs
-    if OWN_PLANNER in table and "vsg" in table:
-        out["own_vs_vsg"] = {
-            "metres_saved_per_trial": bm.paired_difference(
-                table[OWN_PLANNER], table["vsg"], rng
-            ).as_dict(),
-            "shorter_than_vsg": bm.share_shorter(table[OWN_PLANNER], table["vsg"], rng)[
-                0
-            ].as_dict(),
-        }
-        if "oracle" in table and "coverage" in table:
-            cov, orc = table["coverage"], table["oracle"]
-            own, vsg = table[OWN_PLANNER], table["vsg"]
-            ok = np.isfinite(own) & np.isfinite(vsg) & np.isfinite(cov) & np.isfinite(orc)
-            o, v, c, r = own[ok], vsg[ok], cov[ok], orc[ok]
+    if "oracle" in table and "coverage" in table:
+        cov, orc = table["coverage"], table["oracle"]
+        own, vsg = table[OWN_PLANNER], table["vsg"]
+        ok = np.isfinite(own) & np.isfinite(vsg) & np.isfinite(cov) & np.isfinite(orc)
+        o, v, c, r = own[ok], vsg[ok], cov[ok], orc[ok]
 
-            def diff(i: np.ndarray) -> float:
-                possible = float((c[i] - r[i]).sum())
-                if possible <= 1e-9:
-                    return float("nan")
-                return float((v[i] - o[i]).sum()) / possible
+        def diff(i: np.ndarray) -> float:
+            possible = float((c[i] - r[i]).sum())
+            if possible <= 1e-9:
+                return float("nan")
+            return float((v[i] - o[i]).sum()) / possible
 
-            out["own_vs_vsg"]["saving_fraction_difference"] = bm.bootstrap(
-                diff, len(o), rng
-            ).as_dict()
-    if OWN_PLANNER in table and "expected_distance" in table and OWN_PLANNER != "expected_distance":
-        # what the observation updates buy over the same planner with fixed probabilities
-        out["own_vs_expected_distance"] = {
-            "metres_saved_per_trial": bm.paired_difference(
-                table[OWN_PLANNER], table["expected_distance"], rng
-            ).as_dict()
-        }
+        out["saving_fraction_difference"] = bm.bootstrap(diff, len(o), rng).as_dict()
     return out
