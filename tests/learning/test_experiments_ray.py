@@ -14,8 +14,7 @@ from vsg_sim.data.reader import load_dataset
 from vsg_sim.data.taxonomy import default_taxonomy
 from vsg_sim.learning.evaluation import load_truth
 from vsg_sim.learning.experiments import Plan, run_experiments
-from vsg_sim.learning.experiments.tasks import RayRunExecutor, make_run_executor
-from vsg_sim.runtime import ExecutorConfig
+from vsg_sim.runtime import LocalExecutor, RayExecutor
 
 
 def _tables_without_times(results: dict) -> dict:
@@ -42,7 +41,7 @@ def test_ray_gives_the_local_tables(ray_instance, synthetic_root: Path, tmp_path
         tmp_path / "ray",
         truth,
         progress=False,
-        executor=RayRunExecutor(workers=2),
+        executor=RayExecutor(workers=2),
     )
     assert _tables_without_times(on_ray) == _tables_without_times(local)
     assert [r["label"] for r in on_ray["tables"]["table1"]["rows"]] == [
@@ -56,6 +55,15 @@ def test_ray_gives_the_local_tables(ray_instance, synthetic_root: Path, tmp_path
     assert all(w["pid"] != os.getpid() and w["peak_rss_mb"] > 50 for w in workers)
 
 
-def test_local_executor_runs_one_at_a_time() -> None:
-    with pytest.raises(ValueError, match="--executor ray"):
-        make_run_executor(ExecutorConfig("local", workers=2))
+def test_two_local_processes_give_the_tables_of_one(synthetic_root: Path, tmp_path: Path) -> None:
+    """The runtime's local pool (spawned processes) trains the runs of the paper's tables too,
+    with the numbers of one process."""
+    taxonomy = default_taxonomy()
+    dataset = load_dataset(synthetic_root, taxonomy)
+    plan = Plan(seeds=(0,), models=("mlp", "class_prior"), tables=("table1",), epochs=1, patience=1)
+    one = run_experiments(dataset, taxonomy, plan, tmp_path / "one", None, progress=False)
+    two = run_experiments(
+        dataset, taxonomy, plan, tmp_path / "two", None, progress=False, executor=LocalExecutor(2)
+    )
+    assert _tables_without_times(two) == _tables_without_times(one)
+    assert {w["pid"] for w in two["workers"]} != {os.getpid()}

@@ -65,9 +65,9 @@ from vsg_sim.learning.experiments.studies import (
     StudyPlan,
     load_study_data,
 )
-from vsg_sim.learning.experiments.tasks import make_run_executor
 from vsg_sim.learning.models import model_class
 from vsg_sim.learning.training import PAIR_SETS, TrainConfig
+from vsg_sim.runtime import make_executor
 
 STUDIES: tuple[str, ...] = ("expected", "futures", "context")
 #: Models of the studies under --quick.
@@ -369,7 +369,7 @@ def run(args: argparse.Namespace) -> int:
     from vsg_sim.synth import resolve_data_root
 
     plan = plan_from_args(args)
-    executor = make_run_executor(executor_config_from_args(args))
+    executor = make_executor(executor_config_from_args(args))
     out = check_writable_dir(args.out)
     torch.set_num_threads(args.threads)
     seed_everything(plan.seeds[0])

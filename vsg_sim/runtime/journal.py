@@ -13,6 +13,7 @@ before the next append); any other unreadable line is an error naming the file a
 
 from __future__ import annotations
 
+import base64
 import hashlib
 import json
 import os
@@ -20,6 +21,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from vsg_sim.data.fileio import OutputError, fsync_dir
 from vsg_sim.runtime.workers import WorkerInfo
@@ -34,6 +37,8 @@ __all__ = [
     "JournalState",
     "JournalWriter",
     "TaskRecord",
+    "array_from_json",
+    "array_to_json",
     "check_same_run",
     "file_digest",
     "fingerprint",
@@ -63,6 +68,27 @@ def fingerprint(options: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
     doc = json.loads(json.dumps({**options, "vsg_sim_version": vsg_sim.__version__}, default=str))
     text = json.dumps(doc, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest(), doc
+
+
+def array_to_json(a: np.ndarray | None) -> dict[str, Any] | None:
+    """An array as JSON, exactly (dtype, shape and the raw bytes in base64): results with
+    many numbers (per-object scores) stay compact in a journal line and come back bit-equal."""
+    if a is None:
+        return None
+    arr = np.ascontiguousarray(a)
+    return {
+        "dtype": arr.dtype.str,
+        "shape": list(arr.shape),
+        "base64": base64.b64encode(arr.tobytes()).decode("ascii"),
+    }
+
+
+def array_from_json(d: dict[str, Any] | None) -> np.ndarray | None:
+    """The inverse of :func:`array_to_json` (a writable copy)."""
+    if d is None:
+        return None
+    raw = base64.b64decode(d["base64"])
+    return np.frombuffer(raw, dtype=np.dtype(d["dtype"])).reshape(d["shape"]).copy()
 
 
 @dataclass

@@ -66,7 +66,7 @@ class JournalledRun(Generic[T, R]):
         tasks: the planned tasks, in plan order.
         results: key -> decoded result, for every task.
         records: key -> the journal record (worker, seconds).
-        resumed: tasks whose results came from an earlier run's journal.
+        resumed_keys: tasks whose results came from an earlier run's journal.
         run_id: the id of the run (kept across resumes).
         journal: the live journal's path.
     """
@@ -74,9 +74,14 @@ class JournalledRun(Generic[T, R]):
     tasks: list[T]
     results: dict[str, R]
     records: dict[str, TaskRecord]
-    resumed: int
+    resumed_keys: frozenset[str]
     run_id: str
     journal: Any
+
+    @property
+    def resumed(self) -> int:
+        """How many tasks came from an earlier run's journal."""
+        return len(self.resumed_keys)
 
     def ordered(self, key: Callable[[T], str]) -> list[R]:
         """The results in plan order."""
@@ -127,9 +132,9 @@ def run_journalled(
     state, writer = _open(folder, plan, codec, config_hash, options, resume, restart, unit)
     tasks = [codec.task_from_json(t) for t in state.tasks]
     todo = [t for t in tasks if codec.key(t) not in state.records]
-    resumed = len(tasks) - len(todo)
+    resumed = frozenset(state.records)
     results = {k: codec.result_from_json(r.result) for k, r in state.records.items()}
-    bar = tqdm(total=len(tasks), initial=resumed, desc=folder.job, unit=unit, disable=not progress)
+    bar = tqdm(total=len(tasks), initial=len(resumed), desc=folder.job, unit=unit, disable=not progress)
     stream = executor.map(work, todo)
     try:
         for outcome in stream:

@@ -40,6 +40,20 @@ from vsg_sim.runtime.journal import JournalState, read_journal
 MANIFEST = "manifest.json"
 JOURNAL = "journal.jsonl"
 MANIFEST_KIND = "vsg_sim.runtime.manifest"
+#: The job that owns its output folder (plain ``manifest.json`` / ``journal.jsonl``); every
+#: other job prefixes its name, so several (the paper's tables and the studies) can share one
+#: folder, each committing and replacing only its own set.
+DEFAULT_JOB = "benchmark"
+
+
+def manifest_name(job: str = DEFAULT_JOB) -> str:
+    """The manifest file of ``job``'s committed set."""
+    return MANIFEST if job == DEFAULT_JOB else f"{job}.{MANIFEST}"
+
+
+def journal_name(job: str = DEFAULT_JOB) -> str:
+    """The journal file of ``job`` (live in ``.JOB-run/``, committed beside the outputs)."""
+    return JOURNAL if job == DEFAULT_JOB else f"{job}.{JOURNAL}"
 _REPLACES = "replaces.json"
 
 
@@ -56,9 +70,9 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-def read_manifest(out: Path) -> dict[str, Any] | None:
-    """The committed manifest of ``out`` (``None`` if there is none)."""
-    path = Path(out) / MANIFEST
+def read_manifest(out: Path, job: str = DEFAULT_JOB) -> dict[str, Any] | None:
+    """The committed manifest of ``job`` in ``out`` (``None`` if there is none)."""
+    path = Path(out) / manifest_name(job)
     if not path.exists():
         return None
     try:
@@ -70,37 +84,39 @@ def read_manifest(out: Path) -> dict[str, Any] | None:
     return manifest
 
 
-def verify_outputs(out: Path) -> dict[str, Any]:
+def verify_outputs(out: Path, job: str = DEFAULT_JOB) -> dict[str, Any]:
     """The manifest of ``out`` after checking that every file it lists is there, unchanged.
 
     Raises:
         OutputError: no manifest (no run finished here, or one is being committed), or a file
             missing or different; the message names it.
     """
-    manifest = read_manifest(out)
+    manifest = read_manifest(out, job)
+    name_of = manifest_name(job)
     if manifest is None:
-        raise OutputError(f"{out}: no {MANIFEST}: no complete run in this folder")
+        raise OutputError(f"{out}: no {name_of}: no complete run in this folder")
     for name, meta in manifest["files"].items():
         path = Path(out) / name
         if not path.is_file():
-            raise OutputError(f"{path}: listed in {MANIFEST} but missing")
+            raise OutputError(f"{path}: listed in {name_of} but missing")
         if _sha256(path) != meta["sha256"]:
-            raise OutputError(f"{path}: differs from the run named in {MANIFEST}")
+            raise OutputError(f"{path}: differs from the run named in {name_of}")
     return manifest
 
 
-def roll_forward(out: Path, staging: Path) -> None:
+def roll_forward(out: Path, staging: Path, job: str = DEFAULT_JOB) -> None:
     """Finish committing ``staging`` (which holds its manifest) into ``out``; idempotent."""
-    manifest = json.loads((staging / MANIFEST).read_text())
+    manifest_file = manifest_name(job)
+    manifest = json.loads((staging / manifest_file).read_text())
     replaces_path = staging / _REPLACES
     replaces = json.loads(replaces_path.read_text()) if replaces_path.exists() else []
-    (out / MANIFEST).unlink(missing_ok=True)
+    (out / manifest_file).unlink(missing_ok=True)
     for name in manifest["files"]:
         if (staging / name).exists():
             os.replace(staging / name, out / name)
-    for name in set(replaces) - set(manifest["files"]) - {MANIFEST}:
+    for name in set(replaces) - set(manifest["files"]) - {manifest_file}:
         (out / name).unlink(missing_ok=True)
-    os.replace(staging / MANIFEST, out / MANIFEST)
+    os.replace(staging / manifest_file, out / manifest_file)
     fsync_dir(out)
     shutil.rmtree(staging, ignore_errors=True)
 
@@ -118,9 +134,11 @@ class RunFolder:
     def __init__(self, out: Path, job: str = "benchmark", outputs: Sequence[str] = ()) -> None:
         self.out = Path(out)
         self.job = job
-        self.outputs = (*outputs, JOURNAL, MANIFEST)
+        self.manifest = manifest_name(job)
+        self.journal = journal_name(job)
+        self.outputs = (*outputs, self.journal, self.manifest)
         self.run_dir = self.out / run_dir_name(job)
-        self.live_journal = self.run_dir / JOURNAL
+        self.live_journal = self.run_dir / self.journal
         self.staging = self.run_dir / "staging"
         self._lock_fd = -1
 
@@ -170,11 +188,11 @@ class RunFolder:
 
     def _recover(self) -> None:
         """Roll a dead run's commit forward, or drop its half-written staging; drop strays."""
-        if (self.staging / MANIFEST).exists():
-            roll_forward(self.out, self.staging)
+        if (self.staging / self.manifest).exists():
+            roll_forward(self.out, self.staging, self.job)
             self.live_journal.unlink(missing_ok=True)  # that run had finished
         shutil.rmtree(self.staging, ignore_errors=True)
-        manifest = read_manifest(self.out)
+        manifest = read_manifest(self.out, self.job)
         names = set(self.outputs) | set(manifest["files"] if manifest else ())
         for path in self.out.glob(".*.tmp"):
             stem = path.name[1:].rsplit(".", 2)[0] if path.name.count(".") >= 3 else ""
@@ -189,10 +207,10 @@ class RunFolder:
 
     def committed_journal(self) -> Path | None:
         """The journal of the committed set (a finished run), if there is one."""
-        manifest = read_manifest(self.out)
-        if manifest is None or JOURNAL not in manifest["files"]:
+        manifest = read_manifest(self.out, self.job)
+        if manifest is None or self.journal not in manifest["files"]:
             return None
-        path = self.out / JOURNAL
+        path = self.out / self.journal
         return path if path.exists() else None
 
     def adopt_committed_journal(self) -> JournalState | None:
@@ -217,15 +235,15 @@ class RunFolder:
         """Make the staged files (and the live journal) the folder's set; returns the manifest."""
         staging = self.staging
         try:
-            shutil.copyfile(self.live_journal, staging / JOURNAL)
+            shutil.copyfile(self.live_journal, staging / self.journal)
         except OSError as exc:
-            raise OutputError(f"{staging / JOURNAL}: cannot write ({exc.strerror})") from None
+            raise OutputError(f"{staging / self.journal}: cannot write ({exc.strerror})") from None
         entries = sorted(p for p in staging.iterdir() if not p.name.startswith("."))
         dirs = [p.name for p in entries if not p.is_file()]
         if dirs:
             raise OutputError(f"{staging}: outputs must be files, found folders {dirs}")
         files = {p.name: {"sha256": _sha256(p), "bytes": p.stat().st_size} for p in entries}
-        old = read_manifest(self.out)
+        old = read_manifest(self.out, self.job)
         atomic_write_json(staging / _REPLACES, sorted(old["files"]) if old else [])
         manifest = {
             "kind": MANIFEST_KIND,
@@ -233,7 +251,7 @@ class RunFolder:
             "config_hash": config_hash,
             "files": files,
         }
-        atomic_write_json(staging / MANIFEST, manifest)  # the commit point
-        roll_forward(self.out, staging)
+        atomic_write_json(staging / self.manifest, manifest)  # the commit point
+        roll_forward(self.out, staging, self.job)
         self.live_journal.unlink(missing_ok=True)
         return manifest

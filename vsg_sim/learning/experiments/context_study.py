@@ -21,17 +21,19 @@ from typing import Any
 
 import numpy as np
 
-from vsg_sim.data import load_dataset
 from vsg_sim.data.fileio import atomic_write_bytes, atomic_write_json, atomic_write_text
 from vsg_sim.learning.embedding import VARIABILITIES
 from vsg_sim.learning.expected import expected_report
 from vsg_sim.learning.experiments.studies import (
     BLIND_ORACLE,
     ORACLE,
+    RunScores,
+    StudyContext,
     StudyData,
     StudyPlan,
-    load_study_data,
-    run_all,
+    StudyRun,
+    StudyTask,
+    run_study,
 )
 from vsg_sim.learning.experiments.study_report import (
     aggregate,
@@ -46,6 +48,7 @@ from vsg_sim.learning.oracles import blind_oracle_scenes, scores_on_graphs
 CONTEXT_MODELS: tuple[str, ...] = ("deltavsg", "mlp", "layout_transformer", "class_prior")
 STRENGTHS: tuple[float, ...] = (0.0, 0.5, 1.0, 2.0)
 QUICK_STRENGTHS: tuple[float, ...] = (0.0, 1.0)
+OUTPUTS = ("context.json", "context.md", "context.png")
 
 
 def factor_worth(data: StudyData, plan: StudyPlan) -> list[tuple[str, dict[str, Any]]]:
@@ -81,45 +84,65 @@ def _calibration(data: StudyData) -> dict[str, float]:
 def run_context_study(
     default: StudyData,
     plan: StudyPlan,
-    out: Path,
+    how: StudyRun,
     strengths: Sequence[float] = STRENGTHS,
     models: Sequence[str] = CONTEXT_MODELS,
-    progress: bool = True,
-    log: Callable[[str], None] = lambda _m: None,
 ) -> dict[str, Any]:
     """Score the factors on ``default``, generate (or reuse) a set per strength, train and
     score; write ``context.md``, ``context.json`` and ``context.png``."""
     from vsg_sim.synth import SynthConfig, cached_dataset_root, read_config
 
-    worth = factor_worth(default, plan)
     base_config = read_config(default.root)
-    dose: list[dict[str, Any]] = []
+    roots: list[str] = []
     for s in strengths:
         cfg = SynthConfig.from_json(base_config.to_json() | {"context_strength": float(s)})
         if cfg == base_config:
-            data = default
+            roots.append(str(default.root))
         else:
-            log(f"context: data set at s = {s:g} (generated on first use into the cache)")
-            root = cached_dataset_root(cfg)
-            data = load_study_data(root, load_dataset(root, default.taxonomy), default.taxonomy)
-        configs = [plan.config(m, seed) for m in models for seed in plan.seeds]
-        runs = run_all(data, configs, plan, progress, log, f"context s={s:g}")
-        per_model: dict[str, list[Any]] = {}
-        for c, r in zip(configs, runs, strict=True):
-            per_model.setdefault(c.model, []).append(
-                expected_report(r.scores, data.rows, plan.expected)
-            )
-        entry: dict[str, Any] = {
-            "strength": float(s),
-            "data": str(data.root),
-            "calibration": _calibration(data),
-            "rows": {m: aggregate(v) for m, v in per_model.items()},
-        }
-        for name in (BLIND_ORACLE, ORACLE):
-            entry["rows"][name] = aggregate(
-                [expected_report(data.references[name], data.rows, plan.expected)]
-            )
-        dose.append(entry)
+            how.log(f"context: data set at s = {s:g} (generated on first use into the cache)")
+            roots.append(str(cached_dataset_root(cfg)))
+    configs = [plan.config(m, seed) for m in models for seed in plan.seeds]
+    tasks = [StudyTask(root, c) for root in roots for c in configs]
+    context = StudyContext(default)
+
+    def write(out: Path, runs: list[RunScores]) -> dict[str, Any]:
+        by_root = [runs[i * len(configs) : (i + 1) * len(configs)] for i in range(len(roots))]
+        dose = [
+            _dose_entry(s, context.data(root), configs, group, plan)
+            for s, root, group in zip(strengths, roots, by_root, strict=True)
+        ]
+        return _write(out, default, plan, dose)
+
+    return run_study("context", context, tasks, how, OUTPUTS, write)
+
+
+def _dose_entry(
+    strength: float,
+    data: StudyData,
+    configs: Sequence[Any],
+    runs: Sequence[RunScores],
+    plan: StudyPlan,
+) -> dict[str, Any]:
+    """The expected metrics of every model and the reference rows at one context strength."""
+    per_model: dict[str, list[Any]] = {}
+    for c, r in zip(configs, runs, strict=True):
+        per_model.setdefault(c.model, []).append(expected_report(r.scores, data.rows, plan.expected))
+    entry: dict[str, Any] = {
+        "strength": float(strength),
+        "data": str(data.root),
+        "calibration": _calibration(data),
+        "rows": {m: aggregate(v) for m, v in per_model.items()},
+    }
+    for name in (BLIND_ORACLE, ORACLE):
+        entry["rows"][name] = aggregate(
+            [expected_report(data.references[name], data.rows, plan.expected)]
+        )
+    return entry
+
+
+def _write(
+    out: Path, default: StudyData, plan: StudyPlan, dose: list[dict[str, Any]]
+) -> dict[str, Any]:
     result = {
         "table": "context",
         "data": plan.extra.get("data"),
@@ -127,12 +150,11 @@ def run_context_study(
         "setting": plan.setting(),
         "seeds": list(plan.seeds),
         "quick": plan.quick,
-        "factor_worth": [{"row": label, **agg} for label, agg in worth],
+        "factor_worth": [{"row": label, **agg} for label, agg in factor_worth(default, plan)],
         "dose_response": dose,
     }
     markdown = context_markdown(result)
     result["markdown"] = markdown
-    out.mkdir(parents=True, exist_ok=True)
     atomic_write_json(out / "context.json", strict_json(result))
     atomic_write_text(out / "context.md", markdown)
     atomic_write_bytes(out / "context.png", context_figure(result))

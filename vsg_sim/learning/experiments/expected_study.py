@@ -24,9 +24,13 @@ from vsg_sim.learning.experiments.studies import (
     BLIND_ORACLE,
     IDEAL_PRIOR,
     ORACLE,
+    RunScores,
+    StudyContext,
     StudyData,
     StudyPlan,
-    run_all,
+    StudyRun,
+    StudyTask,
+    run_study,
 )
 from vsg_sim.learning.experiments.study_report import (
     aggregate,
@@ -42,19 +46,33 @@ from vsg_sim.learning.experiments.tables import strict_json
 #: Baselines every model is compared with (when they are among the models).
 COMPARE_WITH: tuple[str, ...] = ("class_prior", "mlp", "deltavsg")
 REFERENCE_ROWS: tuple[str, ...] = (IDEAL_PRIOR, BLIND_ORACLE, ORACLE)
+OUTPUTS = ("expected.json", "expected.md", "expected.png")
 
 
 def run_expected_study(
     data: StudyData,
     plan: StudyPlan,
-    out: Path,
+    how: StudyRun,
     models: Sequence[str] = TABLE1_MODELS,
-    progress: bool = True,
-    log: Callable[[str], None] = lambda _m: None,
 ) -> dict[str, Any]:
     """Train, score and write ``expected.md``, ``expected.json`` and ``expected.png``."""
     configs = [plan.config(m, s) for m in models for s in plan.seeds]
-    runs = run_all(data, configs, plan, progress, log, "expected")
+    tasks = [StudyTask(str(data.root), c) for c in configs]
+
+    def write(out: Path, runs: list[RunScores]) -> dict[str, Any]:
+        return _write(out, data, plan, models, configs, runs)
+
+    return run_study("expected", StudyContext(data), tasks, how, OUTPUTS, write)
+
+
+def _write(
+    out: Path,
+    data: StudyData,
+    plan: StudyPlan,
+    models: Sequence[str],
+    configs: Sequence[Any],
+    runs: list[RunScores],
+) -> dict[str, Any]:
     reports: dict[str, list[Any]] = {}
     reps: dict[str, list[Any]] = {}
     meta: dict[str, list[Any]] = {}
@@ -100,7 +118,6 @@ def run_expected_study(
     }
     markdown = expected_markdown(result)
     result["markdown"] = markdown
-    out.mkdir(parents=True, exist_ok=True)
     atomic_write_json(out / "expected.json", strict_json(result))
     atomic_write_text(out / "expected.md", markdown)
     atomic_write_bytes(out / "expected.png", expected_figure(result))

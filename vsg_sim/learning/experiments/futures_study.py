@@ -19,7 +19,16 @@ import numpy as np
 from vsg_sim.data.fileio import atomic_write_bytes, atomic_write_json, atomic_write_text
 from vsg_sim.learning.embedding import VARIABILITIES
 from vsg_sim.learning.expected import expected_report
-from vsg_sim.learning.experiments.studies import BLIND_ORACLE, StudyData, StudyPlan, run_all
+from vsg_sim.learning.experiments.studies import (
+    BLIND_ORACLE,
+    RunScores,
+    StudyContext,
+    StudyData,
+    StudyPlan,
+    StudyRun,
+    StudyTask,
+    run_study,
+)
 from vsg_sim.learning.experiments.study_report import (
     aggregate,
     figure,
@@ -31,20 +40,34 @@ from vsg_sim.learning.experiments.tables import strict_json, summarize
 FUTURES_MODELS: tuple[str, ...] = ("deltavsg", "mlp", "class_prior")
 FUTURES_KS: tuple[int, ...] = (1, 2, 4, 8, 16, 64)
 QUICK_KS: tuple[int, ...] = (1, 8)
+OUTPUTS = ("futures.json", "futures.md", "futures.png")
 
 
 def run_futures_study(
     data: StudyData,
     plan: StudyPlan,
-    out: Path,
+    how: StudyRun,
     ks: Sequence[int] = FUTURES_KS,
     models: Sequence[str] = FUTURES_MODELS,
-    progress: bool = True,
-    log: Callable[[str], None] = lambda _m: None,
 ) -> dict[str, Any]:
     """Train, score and write ``futures.md``, ``futures.json`` and ``futures.png``."""
     configs = [plan.config(m, s, futures=k) for m in models for k in ks for s in plan.seeds]
-    runs = run_all(data, configs, plan, progress, log, "futures")
+    tasks = [StudyTask(str(data.root), c) for c in configs]
+
+    def write(out: Path, runs: list[RunScores]) -> dict[str, Any]:
+        return _write(out, data, plan, ks, configs, runs)
+
+    return run_study("futures", StudyContext(data), tasks, how, OUTPUTS, write)
+
+
+def _write(
+    out: Path,
+    data: StudyData,
+    plan: StudyPlan,
+    ks: Sequence[int],
+    configs: Sequence[Any],
+    runs: list[RunScores],
+) -> dict[str, Any]:
     groups: dict[tuple[str, int], list[Any]] = {}
     for cfg, r in zip(configs, runs, strict=True):
         groups.setdefault((cfg.model, cfg.futures), []).append(
@@ -76,7 +99,6 @@ def run_futures_study(
     }
     markdown = futures_markdown(result)
     result["markdown"] = markdown
-    out.mkdir(parents=True, exist_ok=True)
     atomic_write_json(out / "futures.json", strict_json(result))
     atomic_write_text(out / "futures.md", markdown)
     atomic_write_bytes(out / "futures.png", futures_figure(result))

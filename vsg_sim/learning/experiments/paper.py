@@ -1,8 +1,13 @@
-"""The driver of the paper's Tables I-IV (with the PR curves and the reliability diagram)."""
+"""The driver of the paper's Tables I-IV (with the PR curves and the reliability diagram).
+
+The runs are tasks of the runtime (:mod:`vsg_sim.learning.experiments.tasks`): each finished
+run is journalled in ``out/.experiments-run/`` as it finishes, ``resume=True`` continues an
+interrupted run (only the missing runs train), and the outputs are written as one set
+(staged, then committed under ``manifest.json``), never mixed with an earlier run's.
+"""
 
 from __future__ import annotations
 
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import replace
@@ -16,18 +21,31 @@ from vsg_sim.data.taxonomy import Taxonomy
 from vsg_sim.learning.dataset import TruthMapping
 from vsg_sim.learning.embedding import VARIABILITIES, EmbeddingConfig
 from vsg_sim.learning.experiments.figures import plot_pr_curves, plot_reliability
-from vsg_sim.learning.experiments.plan import ORACLE, Plan, build_tables, config_key
+from vsg_sim.learning.experiments.plan import ORACLE, Plan, Table, build_tables, config_key
 from vsg_sim.learning.experiments.runs import RunOutcome
 from vsg_sim.learning.experiments.tables import build_table_json, strict_json, table_markdown
 from vsg_sim.learning.experiments.tasks import (
-    LocalRunExecutor,
+    TASK_CODEC,
     RunContext,
-    RunExecutor,
     RunTask,
+    TaskResult,
+    run_work,
 )
 from vsg_sim.learning.metrics import Predictions
 from vsg_sim.learning.training import TrainConfig
-from vsg_sim.runtime import WorkerInfo, summarise_workers
+from vsg_sim.runtime import (
+    Executor,
+    JournalledRun,
+    LocalExecutor,
+    RunFolder,
+    SignalGuard,
+    fingerprint,
+    run_journalled,
+    summarise_workers,
+)
+
+#: Every output besides the per-table ``tableN.md`` / ``tableN.json``.
+FIXED_OUTPUTS = ("tables.md", "results.json", "pr_curves.png", "reliability.png")
 
 
 def run_experiments(
@@ -38,60 +56,108 @@ def run_experiments(
     truth: TruthMapping | None = None,
     progress: bool = True,
     log: Callable[[str], None] | None = None,
-    executor: RunExecutor | None = None,
+    executor: Executor | None = None,
     threads: int = 1,
+    resume: bool = False,
+    restart: bool = False,
 ) -> dict[str, Any]:
     """Train every distinct configuration of the plan once per seed, write the tables
-    (Markdown + JSON), ``tables.md``, ``results.json`` and the two PNGs to ``out``.
+    (Markdown + JSON), ``tables.md``, ``results.json`` and the two PNGs to ``out`` as one set.
 
     Runs are :class:`~vsg_sim.learning.experiments.tasks.RunTask` s mapped by ``executor``
-    (default: this process, one after another; ``RayRunExecutor``: on Ray) with ``threads``
-    torch threads each; the numbers do not depend on the executor.
+    (default: this process, one after another) with ``threads`` torch threads each; the
+    numbers do not depend on the executor. ``resume`` continues the run journalled in ``out``
+    (the same plan and data), ``restart`` discards an interrupted one.
 
     Returns:
         the ``results.json`` content.
     """
-    from tqdm.auto import tqdm
-
     say = log or (lambda _msg: None)
     out = _check_writable_dir(Path(out))
     t0 = time.perf_counter()
     tables = build_tables(plan)
+    configs, names = distinct_configs(tables)
+    tasks = plan_tasks(plan, configs, names, truth)
+    runner = executor if executor is not None else LocalExecutor()
+    context = RunContext(dataset, taxonomy, truth, plan.max_train_pairs, threads)
+    config_hash, options = fingerprint(
+        {
+            "tasks": [TASK_CODEC.task_to_json(t) for t in tasks],
+            "data": plan.extra.get("data"),
+            "scenes": len(dataset),
+            "taxonomy": dataset.taxonomy_digest,
+            "truth": truth is not None,
+            "max_train_pairs": plan.max_train_pairs,
+            "threads": threads,
+        }
+    )
+    outputs = [f"{t.key}.{ext}" for t in tables for ext in ("json", "md")] + list(FIXED_OUTPUTS)
+    with SignalGuard() as guard, RunFolder(out, "experiments", outputs) as folder:
+        run = run_journalled(
+            folder,
+            work=run_work(context),
+            plan=lambda: tasks,
+            codec=TASK_CODEC,
+            config_hash=config_hash,
+            options=options,
+            executor=runner,
+            guard=guard,
+            resume=resume,
+            restart=restart,
+            progress=progress,
+            unit="run",
+            on_outcome=lambda task, result: say(_run_line(task, result.outcome)),
+        )
+        staging = folder.new_staging()
+        results = write_outputs(staging, plan, tables, configs, run, truth)
+        results["seconds"] = time.perf_counter() - t0
+        results["executor"] = runner.describe()
+        atomic_write_json(staging / "results.json", strict_json(results))
+        with guard.critical():
+            folder.commit(run.run_id, config_hash)
+    return results
+
+
+def distinct_configs(tables: list[Table]) -> tuple[dict[str, TrainConfig], dict[str, str]]:
+    """The distinct configurations of the tables (by :func:`config_key`) and the rows each
+    serves ("table1 deltavsg, table2 tau p75, ...")."""
     configs: dict[str, TrainConfig] = {}
-    names: dict[str, str] = {}  # config key -> "table1 deltavsg, table2 tau p75, ..."
+    names: dict[str, str] = {}
     for table in tables:
         for row in table.rows:
             if row.config is not None:
                 key = config_key(row.config)
                 configs.setdefault(key, row.config)
                 names[key] = f"{names[key]}, {row.label}" if key in names else row.label
-    tasks = plan_tasks(plan, configs, names, truth)
+    return configs, names
+
+
+def _run_line(task: RunTask, outcome: RunOutcome) -> str:
+    cfg = task.config
+    return (
+        f"{cfg.model} [{task.label}] seed {cfg.seed}: {outcome.epochs_run} epochs in "
+        f"{outcome.seconds:.1f} s, test AUROC "
+        + ", ".join(f"{v} {outcome.report[v]['auroc']:.3f}" for v in VARIABILITIES)
+    )
+
+
+def write_outputs(
+    out: Path,
+    plan: Plan,
+    tables: list[Table],
+    configs: dict[str, TrainConfig],
+    run: JournalledRun[RunTask, TaskResult],
+    truth: TruthMapping | None,
+) -> dict[str, Any]:
+    """The tables, ``tables.md`` and the figures in ``out``; returns the results document
+    (``results.json`` is the caller's, with the run's timing)."""
     outcomes: dict[tuple[str, int], RunOutcome] = {}
     oracle: dict[int, RunOutcome] = {}
-    first = plan.seeds[0]
-    runner = executor if executor is not None else LocalRunExecutor()
-    context = RunContext(dataset, taxonomy, truth, plan.max_train_pairs, threads)
-    workers: list[WorkerInfo] = []
-    task_seconds: list[float] = []
-    bar = tqdm(total=len(tasks), desc="experiments", unit="run", disable=not progress)
-    for task, result in runner.map_runs(context, tasks):
-        outcome, cfg = result.outcome, task.config
-        outcomes[(task.key, cfg.seed)] = outcome
-        workers.append(result.worker)
-        task_seconds.append(round(result.wall_s, 2))
+    for task in run.tasks:
+        result = run.results[task.task_key]
+        outcomes[(task.key, task.config.seed)] = result.outcome
         if result.oracle is not None:
-            oracle[cfg.seed] = result.oracle
-        bar.update()
-        bar.set_postfix_str(f"{cfg.model} [{task.label}] seed {cfg.seed}")
-        with tqdm.external_write_mode(file=sys.stderr):
-            say(
-                f"{cfg.model} [{task.label}] seed {cfg.seed}: {outcome.epochs_run} epochs in "
-                f"{outcome.seconds:.1f} s, "
-                "test AUROC "
-                + ", ".join(f"{v} {outcome.report[v]['auroc']:.3f}" for v in VARIABILITIES)
-            )
-    bar.close()
-
+            oracle[task.config.seed] = result.oracle
     tables_json: dict[str, Any] = {}
     md_parts = []
     for table in tables:
@@ -101,43 +167,7 @@ def run_experiments(
         atomic_write_json(out / f"{table.key}.json", strict_json(tj))
         atomic_write_text(out / f"{table.key}.md", text)
         md_parts.append(text)
-
-    figures: list[str] = []
-    t1 = next((t for t in tables if t.key == "table1"), None)
-    if t1 is not None:
-        pr = {
-            row.label: outcomes[(config_key(row.config), first)].predictions
-            for row in t1.rows
-            if row.config is not None
-        }
-        pr_ok = {k: v for k, v in pr.items() if v is not None}
-        if pr_ok:
-            atomic_write_bytes(
-                out / "pr_curves.png",
-                plot_pr_curves(pr_ok, f"Test PR curves, all ordered pairs (seed {first})"),
-            )
-            figures.append("pr_curves.png")
-        rel: dict[str, Predictions] = {}
-        for name in ("deltavsg", "class_prior"):
-            hit = next((r for r in t1.rows if r.label == name and r.config is not None), None)
-            if hit is None or hit.config is None:
-                continue
-            o = outcomes[(config_key(hit.config), first)]
-            p = o.reference_predictions if truth is not None else o.predictions
-            if p is not None:
-                rel[name] = p
-        if first in oracle and oracle[first].predictions is not None:
-            orc_preds = oracle[first].predictions
-            assert orc_preds is not None
-            rel[ORACLE] = orc_preds
-        if rel:
-            where = "reference -> rescan" if truth is not None else "all ordered"
-            atomic_write_bytes(
-                out / "reliability.png",
-                plot_reliability(rel, f"Reliability, test {where} pairs (seed {first})"),
-            )
-            figures.append("reliability.png")
-
+    figures = write_figures(out, plan, tables, outcomes, oracle, truth is not None)
     header = (
         "# Experiments\n\n"
         f"Data: {plan.extra.get('data', '?')}; seeds {list(plan.seeds)}; "
@@ -146,7 +176,7 @@ def run_experiments(
     )
     markdown = header + "\n" + "\n".join(md_parts)
     atomic_write_text(out / "tables.md", markdown)
-    results: dict[str, Any] = {
+    return {
         "data": plan.extra.get("data"),
         "command": plan.extra.get("command"),
         "seeds": list(plan.seeds),
@@ -156,17 +186,64 @@ def run_experiments(
         "max_train_pairs": plan.max_train_pairs,
         "skipped_models": list(plan.skipped),
         "distinct_configs": len(configs),
-        "runs": len(tasks),
-        "seconds": time.perf_counter() - t0,
+        "runs": len(run.tasks),
+        "runs_resumed": run.resumed,
         "figures": figures,
-        "executor": runner.describe(),
-        "workers": summarise_workers(workers),
-        "task_seconds": task_seconds,
+        "workers": summarise_workers(r.worker for r in run.records.values()),
+        "task_seconds": [round(run.records[t.task_key].wall_s, 2) for t in run.tasks],
         "tables": tables_json,
         "markdown": markdown,
     }
-    atomic_write_json(out / "results.json", strict_json(results))
-    return results
+
+
+def write_figures(
+    out: Path,
+    plan: Plan,
+    tables: list[Table],
+    outcomes: dict[tuple[str, int], RunOutcome],
+    oracle: dict[int, RunOutcome],
+    synthetic: bool,
+) -> list[str]:
+    """``pr_curves.png`` (Table I models, first seed) and ``reliability.png`` (DeltaVSG, the
+    class prior and, on synthetic data, the Bayes oracle); returns the names written."""
+    figures: list[str] = []
+    first = plan.seeds[0]
+    t1 = next((t for t in tables if t.key == "table1"), None)
+    if t1 is None:
+        return figures
+    pr = {
+        row.label: outcomes[(config_key(row.config), first)].predictions
+        for row in t1.rows
+        if row.config is not None
+    }
+    pr_ok = {k: v for k, v in pr.items() if v is not None}
+    if pr_ok:
+        atomic_write_bytes(
+            out / "pr_curves.png",
+            plot_pr_curves(pr_ok, f"Test PR curves, all ordered pairs (seed {first})"),
+        )
+        figures.append("pr_curves.png")
+    rel: dict[str, Predictions] = {}
+    for name in ("deltavsg", "class_prior"):
+        hit = next((r for r in t1.rows if r.label == name and r.config is not None), None)
+        if hit is None or hit.config is None:
+            continue
+        o = outcomes[(config_key(hit.config), first)]
+        p = o.reference_predictions if synthetic else o.predictions
+        if p is not None:
+            rel[name] = p
+    if first in oracle and oracle[first].predictions is not None:
+        orc_preds = oracle[first].predictions
+        assert orc_preds is not None
+        rel[ORACLE] = orc_preds
+    if rel:
+        where = "reference -> rescan" if synthetic else "all ordered"
+        atomic_write_bytes(
+            out / "reliability.png",
+            plot_reliability(rel, f"Reliability, test {where} pairs (seed {first})"),
+        )
+        figures.append("reliability.png")
+    return figures
 
 
 def plan_tasks(

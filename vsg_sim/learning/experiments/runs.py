@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import random
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -32,6 +32,37 @@ class RunOutcome:
     tau_m: float
     predictions: Predictions | None = None
     reference_predictions: Predictions | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        """The journal form (reports as JSON, prediction arrays exactly)."""
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        for name in ("predictions", "reference_predictions"):
+            d[name] = predictions_to_json(d[name])
+        return d
+
+    @staticmethod
+    def from_json(d: dict[str, Any]) -> RunOutcome:
+        d = dict(d)
+        for name in ("predictions", "reference_predictions"):
+            d[name] = predictions_from_json(d.get(name))
+        return RunOutcome(**d)
+
+
+def predictions_to_json(p: Predictions | None) -> dict[str, Any] | None:
+    """:class:`Predictions` as JSON, every array exactly."""
+    from vsg_sim.runtime.journal import array_to_json
+
+    if p is None:
+        return None
+    return {f.name: array_to_json(getattr(p, f.name)) for f in fields(p)}
+
+
+def predictions_from_json(d: dict[str, Any] | None) -> Predictions | None:
+    from vsg_sim.runtime.journal import array_from_json
+
+    if d is None:
+        return None
+    return Predictions(**{k: array_from_json(v) for k, v in d.items()})  # type: ignore[arg-type]
 
 
 def seed_everything(seed: int) -> None:

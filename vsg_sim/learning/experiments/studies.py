@@ -5,13 +5,14 @@ set and scores each run with the expected metrics of :mod:`vsg_sim.learning.expe
 TEST reference -> rescan pairs, the written real-format split (futures only ever label
 training and validation pairs). :class:`StudyData` holds one loaded set with its test rows and
 the reference predictors (ideal class prior, activity-blind oracle, Bayes oracle); every run
-(:func:`run_scored`) records its (M, 3) test scores, training time and peak RSS, and with a
-journal folder it is written there as it finishes and read back instead of retrained (same
-data config, training config and seed: the same numbers, since training is bit-identical on
-one torch thread), so an interrupted study resumes and tables share runs.
+(:func:`score_run`) records its (M, 3) test scores, training time and peak RSS. A study plans
+all its runs as :class:`StudyTask` s and runs them once through the runtime
+(:func:`run_study`): each finished run is journalled in ``out/.study-TABLE-run/``, ``resume``
+continues an interrupted study (training is bit-identical on one torch thread, so a resumed
+study has the numbers of an uninterrupted one), and the outputs appear as one set.
 
-Peak RSS is the high-water mark of this process during the run (``/proc/self/status`` VmHWM,
-reset before the run through ``/proc/self/clear_refs``; where that is not possible, the
+Peak RSS is the high-water mark of this process during the run (the runtime's
+:func:`~vsg_sim.runtime.peak_rss_mb`, reset before the run; where that is not possible, the
 process's lifetime peak, marked so): it includes the loaded data set.
 """
 
@@ -19,17 +20,15 @@ from __future__ import annotations
 
 import hashlib
 import json
-import resource
 import time
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, replace
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from torch_geometric.data import Data
 
-from vsg_sim.data.fileio import atomic_write_bytes
 from vsg_sim.data.scene import Dataset
 from vsg_sim.data.taxonomy import Taxonomy
 from vsg_sim.learning.dataset import PairKey, TrainingError, scene_graphs
@@ -45,10 +44,22 @@ from vsg_sim.learning.oracles import (
 )
 from vsg_sim.learning.sampled_outcomes import load_sampled_outcomes
 from vsg_sim.learning.training import TrainConfig, train
+from vsg_sim.runtime import (
+    LocalExecutor,
+    RunFolder,
+    SignalGuard,
+    TaskCodec,
+    Work,
+    fingerprint,
+    peak_rss_mb,
+    reset_peak_rss,
+    run_journalled,
+)
+from vsg_sim.runtime.journal import array_from_json, array_to_json
 from vsg_sim.synth import SampledOutcomes, load_ground_truth
 
 #: Bump when a change of the code changes the numbers a journalled run holds.
-JOURNAL_VERSION = 1
+STUDY_VERSION = 2
 #: The training setting the studies default to (measured best on seed 0, README).
 BEST_FUTURES = 64
 BEST_PAIRS = "reference"
@@ -72,7 +83,6 @@ class StudyPlan:
         edge_relations: the embedding's ``edge_relations``.
         expected: Monte Carlo and bootstrap settings.
         quick: the ``--quick`` budget (recorded).
-        journal: folder of journalled runs (``None``: none).
         extra: ``data`` / ``command`` for the outputs.
     """
 
@@ -84,7 +94,6 @@ class StudyPlan:
     edge_relations: str = BEST_EDGE_RELATIONS
     expected: ExpectedConfig = field(default_factory=ExpectedConfig)
     quick: bool = False
-    journal: Path | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -179,53 +188,57 @@ class RunScores:
     epochs_run: int
     best_epoch: int
     train_pairs: int
-    journalled: bool = False
+    journalled: bool = False  # read from an earlier run's journal (``--resume``)
+
+    def to_json(self) -> dict[str, Any]:
+        d: dict[str, Any] = {f.name: getattr(self, f.name) for f in fields(self)}
+        d["scores"] = array_to_json(self.scores)
+        d.pop("journalled")
+        return d
+
+    @staticmethod
+    def from_json(d: Mapping[str, Any]) -> RunScores:
+        return RunScores(**{**d, "scores": array_from_json(d["scores"]), "journalled": True})
 
 
-def reset_peak_rss() -> bool:
-    """Reset this process's RSS high-water mark (Linux); False where that is not possible."""
-    try:
-        with open("/proc/self/clear_refs", "w") as f:
-            f.write("5")
-        return True
-    except OSError:
-        return False
+@dataclass(frozen=True)
+class StudyTask:
+    """One training run of a study: a configuration with its seed on a data set."""
+
+    root: str
+    config: TrainConfig
+
+    @property
+    def key(self) -> str:
+        """``model-sSEED-HASH``: readable, and unique over the data set and the config."""
+        doc = json.dumps({"root": self.root, "train": self.config.to_dict()}, sort_keys=True)
+        digest = hashlib.sha256(doc.encode()).hexdigest()[:16]
+        return f"{self.config.model}-s{self.config.seed}-{digest}"
 
 
-def peak_rss_mb() -> float:
-    """This process's RSS high-water mark in MB (VmHWM; else ``ru_maxrss``)."""
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith("VmHWM:"):
-                    return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+class StudyContext:
+    """The study data of every data set a study trains on (loaded once per process)."""
+
+    def __init__(self, default: StudyData) -> None:
+        self._data: dict[str, StudyData] = {str(default.root): default}
+        self.taxonomy = default.taxonomy
+
+    def data(self, root: str | Path) -> StudyData:
+        """The study data of ``root`` (loaded on first use)."""
+        from vsg_sim.data.reader import load_dataset
+
+        key = str(root)
+        if key not in self._data:
+            self._data[key] = load_study_data(
+                Path(root), load_dataset(Path(root), self.taxonomy), self.taxonomy
+            )
+        return self._data[key]
 
 
-def journal_key(data: StudyData, config: TrainConfig) -> str:
-    doc = {
-        "journal": JOURNAL_VERSION,
-        "data": json.loads(data.config_text),
-        "train": config.to_dict(),
-    }
-    return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:20]
-
-
-def run_scored(data: StudyData, config: TrainConfig, journal: Path | None = None) -> RunScores:
-    """Train ``config`` on ``data`` and score it on the test rows (or read the journal)."""
-    path = (
-        journal / f"{config.model}-s{config.seed}-{journal_key(data, config)}.npz"
-        if journal
-        else None
-    )
-    if path is not None and path.is_file():
-        with np.load(path) as z:
-            meta = json.loads(str(z["meta"]))
-            scores = np.asarray(z["scores"], dtype=np.float64)
-        if scores.shape == data.rows.p_true.shape:
-            return RunScores(scores=scores, journalled=True, **meta)
+def score_run(context: StudyContext, task: StudyTask) -> RunScores:
+    """Train ``task``'s config on its data set and score it on the test rows."""
+    data = context.data(task.root)
+    config = task.config
     seed_everything(config.seed)
     futures = data.futures(config.futures - 1, config.seed) if config.futures > 1 else None
     scope = "run" if reset_peak_rss() else "process"
@@ -237,9 +250,8 @@ def run_scored(data: StudyData, config: TrainConfig, journal: Path | None = None
     )
     if [(k.scene_id, k.target_id) for k in keys] != [(k.scene_id, k.target_id) for k in data.keys]:
         raise TrainingError("the run's test pairs differ from the study's rows")
-    scores = predict_graphs(res.model, graphs).prob
-    out = RunScores(
-        scores=scores,
+    return RunScores(
+        scores=predict_graphs(res.model, graphs).prob,
         seconds=time.perf_counter() - t0,
         peak_rss_mb=peak_rss_mb(),
         peak_rss_scope=scope,
@@ -247,51 +259,84 @@ def run_scored(data: StudyData, config: TrainConfig, journal: Path | None = None
         best_epoch=res.best_epoch,
         train_pairs=res.num_train_pairs,
     )
-    if path is not None:
-        import io
 
-        meta = {
-            k: getattr(out, k)
-            for k in (
-                "seconds",
-                "peak_rss_mb",
-                "peak_rss_scope",
-                "epochs_run",
-                "best_epoch",
-                "train_pairs",
-            )
+
+def _same(context: StudyContext) -> StudyContext:
+    return context
+
+
+#: The journal form of study runs and their scores.
+STUDY_CODEC: TaskCodec[StudyTask, RunScores] = TaskCodec(
+    key=lambda t: t.key,
+    task_to_json=lambda t: {"root": t.root, "config": t.config.to_dict()},
+    task_from_json=lambda d: StudyTask(str(d["root"]), TrainConfig.from_dict(d["config"])),
+    result_to_json=lambda _t, r: r.to_json(),
+    result_from_json=RunScores.from_json,
+)
+
+
+@dataclass(frozen=True)
+class StudyRun:
+    """How a study runs: its output folder, progress, log and resume."""
+
+    out: Path
+    progress: bool = True
+    log: Callable[[str], None] = lambda _m: None
+    resume: bool = False
+    restart: bool = False
+
+
+def run_study(
+    table: str,
+    context: StudyContext,
+    tasks: Sequence[StudyTask],
+    how: StudyRun,
+    outputs: Sequence[str],
+    write: Callable[[Path, list[RunScores]], dict[str, Any]],
+) -> dict[str, Any]:
+    """Run every task of a study once (journalled, resumable), then ``write(folder, runs)``
+    its outputs (``runs`` in task order) into the staging folder and commit them as one set.
+
+    Returns:
+        what ``write`` returned (the study's results document).
+    """
+    roots = sorted({t.root for t in tasks})
+    config_hash, options = fingerprint(
+        {
+            "study": table,
+            "version": STUDY_VERSION,
+            "tasks": [STUDY_CODEC.task_to_json(t) for t in tasks],
+            "data": {r: json.loads(context.data(r).config_text) for r in roots},
         }
-        buf = io.BytesIO()
-        np.savez(buf, scores=scores.astype(np.float64), meta=np.array(json.dumps(meta)))
-        atomic_write_bytes(path, buf.getvalue())
-    return out
+    )
+    with SignalGuard() as guard, RunFolder(how.out, f"study-{table}", outputs) as folder:
+        run = run_journalled(
+            folder,
+            work=Work(context, _same, score_run),
+            plan=lambda: list(tasks),
+            codec=STUDY_CODEC,
+            config_hash=config_hash,
+            options=options,
+            executor=LocalExecutor(),  # the studies share one in-memory data set per root
+            guard=guard,
+            resume=how.resume,
+            restart=how.restart,
+            progress=how.progress,
+            unit="run",
+            on_outcome=lambda task, r: how.log(_run_line(table, task, r)),
+        )
+        runs = [
+            replace(run.results[t.key], journalled=t.key in run.resumed_keys) for t in run.tasks
+        ]
+        result = write(folder.new_staging(), runs)
+        with guard.critical():
+            folder.commit(run.run_id, config_hash)
+    return result
 
 
-def run_all(
-    data: StudyData,
-    configs: list[TrainConfig],
-    plan: StudyPlan,
-    progress: bool,
-    log: Callable[[str], None],
-    desc: str,
-) -> list[RunScores]:
-    """:func:`run_scored` for every config, with a progress bar and one line per run."""
-    from tqdm.auto import tqdm
-
-    out = []
-    bar = tqdm(configs, desc=desc, unit="run", disable=not progress)
-    for cfg in bar:
-        bar.set_postfix_str(f"{cfg.model} K={cfg.futures} seed {cfg.seed}")
-        r = run_scored(data, cfg, plan.journal)
-        out.append(r)
-        with tqdm.external_write_mode():
-            log(
-                f"{desc}: {cfg.model} K={cfg.futures} seed {cfg.seed}: "
-                + (
-                    "journalled"
-                    if r.journalled
-                    else f"{r.epochs_run} epochs in {r.seconds:.0f} s, peak RSS {r.peak_rss_mb:.0f} MB"
-                )
-            )
-    bar.close()
-    return out
+def _run_line(table: str, task: StudyTask, r: RunScores) -> str:
+    cfg = task.config
+    return (
+        f"{table}: {cfg.model} K={cfg.futures} seed {cfg.seed}: {r.epochs_run} epochs in "
+        f"{r.seconds:.0f} s, peak RSS {r.peak_rss_mb:.0f} MB"
+    )
