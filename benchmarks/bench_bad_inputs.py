@@ -5,6 +5,9 @@ Usage::
 
     .venv/bin/python benchmarks/bench_bad_inputs.py [--only SUBSTRING] [--json]
 
+``--only`` runs the cases whose name holds the text (``--only "nested 100k"``: one case, a
+smoke run).
+
 Every case is built from a copy of the hand-built ``tests/resources/tiny3rscan`` folder (the
 data cases are the table of ``tests/data/test_reader_refusals.py``) or from a tampered copy of
 the shipped checkpoint, then the real command runs in a fresh process: ``python -m
@@ -24,7 +27,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -226,15 +229,18 @@ def checkpoint_cases(work: Path) -> list[Case]:
     ]  # fmt: skip
 
 
-def main() -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--only", default="", help="run only the cases whose name holds this text")
     ap.add_argument("--json", action="store_true", help="print JSON rows instead of a table")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         cases = data_cases(work) + simulator_cases(work) + checkpoint_cases(work)
         cases = [c for c in cases if args.only in c.name]
+        if not cases:
+            print(f"error: no case name holds {args.only!r}", file=sys.stderr)
+            return 2
         outcomes = []
         try:
             for case in cases:

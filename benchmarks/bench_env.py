@@ -15,7 +15,8 @@ env, a sync vector of 2 and an async vector of 2 (one worker process each), rand
 actions from the masks, episodes of ``--n`` changes with autoreset (resets included, the
 default episode cache of 8 worlds per env), ``--vector-steps`` steps each. ``--skip-timings``
 runs only that part; ``--fixed-pair`` runs it on one pair, so that resets come from the cache
-and the figures show the stepping alone.
+and the figures show the stepping alone. A smoke run: ``--dataset DIR --episodes 1
+--vector-steps 10``.
 """
 
 from __future__ import annotations
@@ -25,7 +26,9 @@ import os
 import resource
 import statistics
 import time
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any, cast
 
 import gymnasium
 import numpy as np
@@ -34,6 +37,7 @@ import vsg_sim.envs
 from vsg_sim.data.scene import Dataset
 from vsg_sim.envs.change_detection import VSGChangeDetectionEnv
 from vsg_sim.envs.rooms import demo_dataset
+from vsg_sim.envs.vector import MaskedVectorEnv
 
 
 def _dataset(arg: str) -> Dataset | Path | None:
@@ -44,7 +48,7 @@ def _dataset(arg: str) -> Dataset | Path | None:
     return Path(arg)
 
 
-def main() -> None:
+def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument(
         "--dataset", default="default", help="'default', 'demo' or a 3RScan-format root"
@@ -67,17 +71,18 @@ def main() -> None:
         help="throughput part: every episode on the first pair a seeded reset draws, so every "
         "reset after the first is a cache hit (what the throughput is without world building)",
     )
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     if not args.skip_timings:
         _timings(args)
     _throughput(args)
+    return 0
 
 
 def _throughput(args: argparse.Namespace) -> None:
     """Steps/s of 1 env, sync x2, async x2 (the same env arguments, one run)."""
     if args.dataset == "demo":
         raise SystemExit("the throughput part needs a folder (vector workers load it): use default")
-    kwargs = {
+    kwargs: dict[str, Any] = {
         "dataset": None if args.dataset == "default" else str(Path(args.dataset).resolve()),
         "split": args.split,
         "max_objects": args.max_objects,
@@ -96,7 +101,10 @@ def _throughput(args: argparse.Namespace) -> None:
         ("sync x2", 2, "sync"),
         ("async x2", 2, "async"),
     ):
-        venv = gymnasium.make_vec(vsg_sim.envs.ENV_ID, num, vector_mode=mode, **kwargs)
+        venv = cast(
+            MaskedVectorEnv,
+            gymnasium.make_vec(vsg_sim.envs.ENV_ID, num, vector_mode=mode, **kwargs),
+        )
         rng = np.random.default_rng(args.seed)
         venv.reset(seed=[args.seed + i for i in range(num)])
         for _ in range(20):  # warm-up: imports, template caches, first worlds
@@ -140,7 +148,7 @@ def _rss_mb(pid: int) -> float:
     return float("nan")
 
 
-def _stepping_rate(kwargs: dict[str, object], args: argparse.Namespace) -> tuple[float, float]:
+def _stepping_rate(kwargs: dict[str, Any], args: argparse.Namespace) -> tuple[float, float]:
     """(steps/s counting step() time only, share of wall time spent in reset()) of one env."""
     env = gymnasium.make(vsg_sim.envs.ENV_ID, **kwargs)
     rng = np.random.default_rng(args.seed)
@@ -217,9 +225,10 @@ def _timings(args: argparse.Namespace) -> None:
         f"  (n={len(near3)})"
     )
     print(f"step wall time per metre     median {ms(per_metre)}")
-    print(f"sim time / wall time (step)  median {statistics.median(rtf):7.0f} x   target >= 200 x")
+    rtf_median = statistics.median(rtf) if rtf else float("nan")
+    print(f"sim time / wall time (step)  median {rtf_median:7.0f} x   target >= 200 x")
     print(f"peak RSS                     {rss:7.0f} MB")
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

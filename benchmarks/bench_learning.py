@@ -3,7 +3,7 @@
 Usage::
 
     .venv/bin/python benchmarks/bench_learning.py [--data DIR] [--seeds 0 1 2]
-        [--models deltavsg mlp class_prior] [--epochs N] [--json OUT]
+        [--models deltavsg mlp class_prior] [--epochs N] [--json OUT] [--quick]
 
 Defaults: the embedded synthetic data set (seed 0), seeds 0 1 2, DeltaVSG, MLP and the class
 prior with the library defaults, 2 torch threads. For each model and seed it trains on the
@@ -11,6 +11,7 @@ training split (validation for early stopping), then reports on the TEST split: 
 variability on all ordered pairs, and on reference -> rescan pairs beside the Bayes oracle.
 It also reports the training wall time, the checkpoint size, the prediction latency of
 :class:`vsg_sim.learning.prediction.Predictor` on a ~32-object scan (median of 200 calls) and peak RSS.
+``--quick`` is a smoke run: seed 0 only, one epoch, 5 timed prediction calls.
 """
 
 from __future__ import annotations
@@ -21,7 +22,9 @@ import json
 import resource
 import statistics
 import sys
+import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -39,21 +42,30 @@ from vsg_sim.learning.metrics import report
 from vsg_sim.learning.models import get_model
 from vsg_sim.learning.prediction import Predictor
 from vsg_sim.learning.training import TrainConfig, train
-from vsg_sim.train import resolve_data_root
+from vsg_sim.synth import resolve_data_root
+
+LATENCY_CALLS = 200
+WARMUP_CALLS = 20
 
 
 def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def main() -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--data", type=Path, default=None)
+    p.add_argument("--data", type=Path, default=None, help="(the default synthetic set)")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--models", nargs="+", default=["deltavsg", "mlp", "class_prior"])
     p.add_argument("--epochs", type=int, default=TrainConfig.epochs)
     p.add_argument("--json", type=Path, default=None)
-    args = p.parse_args()
+    p.add_argument(
+        "--quick", action="store_true", help="smoke run: seed 0, 1 epoch, 5 timed predictions"
+    )
+    args = p.parse_args(argv)
+    calls, warmup = LATENCY_CALLS, WARMUP_CALLS
+    if args.quick:
+        args.seeds, args.epochs, calls, warmup = [0], 1, 5, 1
     torch.set_num_threads(2)
     tax = default_taxonomy()
     root = resolve_data_root(args.data)
@@ -65,6 +77,7 @@ def main() -> int:
     rows: list[dict[str, Any]] = []
     oracle_rep = None
     latency_ck = None
+    tmp = tempfile.TemporaryDirectory(prefix="bench_learning.")
     for model in args.models:
         for seed in args.seeds:
             cfg = TrainConfig(model=model, seed=seed, epochs=args.epochs)
@@ -98,7 +111,7 @@ def main() -> int:
             rows.append(row)
             print(json.dumps(row), flush=True)
             if model == "deltavsg" and latency_ck is None:
-                latency_ck = save_checkpoint(Path("/tmp") / "bench_learning_deltavsg.pt", res)
+                latency_ck = save_checkpoint(Path(tmp.name) / "deltavsg.pt", res)
     out: dict[str, Any] = {"data": str(root), "rows": rows}
     if oracle_rep is not None:
         out["oracle_auroc_ref"] = {v: oracle_rep[v]["auroc"] for v in VARIABILITIES}
@@ -122,10 +135,10 @@ def main() -> int:
         pred = Predictor(load_checkpoint(latency_ck))
         scans = [s for sc in test_scenes for s in sc.scans]
         scan = min(scans, key=lambda s: abs(len(s.objects) - 32))
-        for _ in range(20):
+        for _ in range(warmup):
             pred.predict(scan)
         times = []
-        for _ in range(200):
+        for _ in range(calls):
             t = time.perf_counter()
             pred.predict(scan)
             times.append(time.perf_counter() - t)
@@ -135,6 +148,7 @@ def main() -> int:
             "p95": 1000 * float(np.percentile(times, 95)),
             "threads": torch.get_num_threads(),
         }
+    tmp.cleanup()
     out["peak_rss_mb"] = peak_rss_mb()
     print(json.dumps({k: v for k, v in out.items() if k != "rows"}, indent=2))
     if args.json:

@@ -3,7 +3,7 @@
 Usage::
 
     python benchmarks/bench_ray.py [--benchmarks quick,default] [--table 3] [--repeats 3]
-        [--out runs/bench_ray]
+        [--out runs/bench_ray] [--data DIR] [--max-pairs K] [--n 1,2]
 
 For every repeat and every worker count (1 and 2; the order alternates between repeats, so a
 drift in the machine's load hits both), it runs, each on a FRESH local Ray instance started by
@@ -25,6 +25,11 @@ S + P / n``, floored at ``S`` plus the longest task, with ``S`` the measured ser
 and the figure ``OUT/scaling.png`` (measured medians and the projection). The machine may be
 shared: the ratios come from runs interleaved in one invocation, and the script prints the
 load average before and after.
+
+``--data`` (default: the default synthetic set), ``--max-pairs`` and ``--n`` (the benchmark's
+pairs and change counts; default: each run's own) make smoke runs, e.g. ``--benchmarks quick
+--table none --repeats 1 --max-pairs 1 --n 1``. Where Ray is already initialised in the
+process, every run uses that instance (its start-up then reads 0).
 """
 
 from __future__ import annotations
@@ -36,6 +41,7 @@ import shutil
 import statistics
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -59,11 +65,14 @@ def _figures(doc: dict[str, Any]) -> Any:
     return summary, episodes
 
 
-def benchmark_once(kind: str, workers: int, out: Path) -> tuple[dict[str, Any], Any]:
-    """One benchmark run on a fresh local Ray instance with ``workers`` CPUs."""
+def benchmark_once(
+    kind: str, workers: int, out: Path, overrides: dict[str, Any] | None = None
+) -> tuple[dict[str, Any], Any]:
+    """One benchmark run on a fresh local Ray instance with ``workers`` CPUs; ``overrides``:
+    further :class:`BenchmarkConfig` fields (data, max_pairs, n_values)."""
     shutil.rmtree(out, ignore_errors=True)
     kw: dict[str, Any] = {"max_pairs": QUICK_PAIRS, "n_values": QUICK_N} if kind == "quick" else {}
-    config = BenchmarkConfig(out=out, **kw)
+    config = BenchmarkConfig(out=out, **{**kw, **(overrides or {})})
     t0 = time.perf_counter()
     doc = run_benchmark(config, progress=False, executor=ExecutorConfig("ray", workers=workers))
     wall = time.perf_counter() - t0
@@ -246,7 +255,7 @@ def plot(results: dict[str, Any], path: Path) -> None:
     plt.close(fig)
 
 
-def main() -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--benchmarks", default="quick,default", help="quick, default, or both")
     p.add_argument("--table", default="3", help="experiments table (1-4), or 'none'")
@@ -255,7 +264,17 @@ def main() -> int:
     p.add_argument(
         "--summarise", type=Path, default=None, help="re-print an earlier scaling.json (no runs)"
     )
-    args = p.parse_args()
+    p.add_argument("--data", type=Path, default=None, help="(the default synthetic set)")
+    p.add_argument("--max-pairs", type=int, default=None, help="benchmark pairs (smoke runs)")
+    p.add_argument("--n", default=None, help="benchmark change counts, e.g. 1,2 (smoke runs)")
+    args = p.parse_args(argv)
+    overrides: dict[str, Any] = {}
+    if args.data is not None:
+        overrides["data"] = args.data
+    if args.max_pairs is not None:
+        overrides["max_pairs"] = args.max_pairs
+    if args.n is not None:
+        overrides["n_values"] = tuple(int(x) for x in args.n.split(","))
     if args.summarise is not None:
         earlier = json.loads(args.summarise.read_text())
         jobs = {name: summarise(rs) for name, rs in earlier["runs"].items()}
@@ -272,7 +291,7 @@ def main() -> int:
         same = True
         for rep in range(args.repeats):
             for k in WORKERS if rep % 2 == 0 else WORKERS[::-1]:
-                r, fig = benchmark_once(kind, k, args.out / f"bench-{kind}-{k}")
+                r, fig = benchmark_once(kind, k, args.out / f"bench-{kind}-{k}", overrides)
                 reference = fig if reference is None else reference
                 same = same and fig == reference
                 runs.setdefault(f"benchmark {kind}", []).append(r)
@@ -285,10 +304,10 @@ def main() -> int:
         from vsg_sim.data.reader import load_dataset
         from vsg_sim.data.taxonomy import default_taxonomy
         from vsg_sim.learning.evaluation import load_truth
-        from vsg_sim.synth import default_dataset_root
+        from vsg_sim.synth import resolve_data_root
 
         taxonomy = default_taxonomy()
-        root = default_dataset_root()
+        root = resolve_data_root(args.data)
         data = (load_dataset(root, taxonomy), taxonomy, load_truth(root))
         key = f"table{args.table}"
         first: Any = None

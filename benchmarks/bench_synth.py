@@ -7,6 +7,7 @@ Usage::
 Prints one JSON object: generation time (``generate``), write time (``write_dataset`` with the
 sidecars), load time (``vsg_sim.data.load_dataset``), peak RSS of this process, and the calibration
 report's headline figures. Targets: generation + writing < 60 s, loading < 10 s on 2 cores.
+A smoke run: ``--num-scenes 3``.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import resource
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 from vsg_sim import synth
@@ -28,12 +30,12 @@ def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
 
 
-def main() -> None:
+def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--num-scenes", type=int, default=synth.SynthConfig.num_scenes)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=None, help="keep the data set here")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     config = synth.SynthConfig(num_scenes=args.num_scenes, seed=args.seed)
     tax = default_taxonomy()
     with tempfile.TemporaryDirectory() as tmp:
@@ -72,7 +74,8 @@ def main() -> None:
         "report": headline,
     }
     sys.stdout.write(json.dumps(out, indent=1) + "\n")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

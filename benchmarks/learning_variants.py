@@ -1,20 +1,24 @@
 """Training variants tried against the oracle gap: test AUROC on reference -> rescan pairs.
 
     python benchmarks/learning_variants.py [--seed 0] [--variants default,geom,...]
+        [--data DIR] [--epochs N]
 
 Each variant is the library's default :class:`~vsg_sim.learning.training.TrainConfig` with a few fields
 changed, or trained on fewer training pairs / scenes (:data:`VARIANTS`). For each, it trains on the default synthetic set (seed 0) and prints
 the test AUROC per variability on the reference -> rescan pairs beside the Bayes oracle, the
 gap, the AUROC on all ordered test pairs, the ECE on the reference pairs, the best / last
 epoch and the training time. One seed per variant: differences under ~0.005 are within the
-seed-to-seed spread of Table I.
+seed-to-seed spread of Table I. ``--data`` and ``--epochs`` (the maximum, default
+:class:`TrainConfig`'s) make smoke runs, e.g. ``--variants default --epochs 1``.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -30,7 +34,7 @@ from vsg_sim.learning.inference import predict_graphs
 from vsg_sim.learning.metrics import report
 from vsg_sim.learning.models import get_model
 from vsg_sim.learning.training import TrainConfig, train
-from vsg_sim.train import resolve_data_root
+from vsg_sim.synth import resolve_data_root
 
 #: name -> TrainConfig fields ("embedding": EmbeddingConfig fields; "max_train_pairs": a seeded
 #: subset of the training pairs; "train_scenes": a seeded share of the training SCENES).
@@ -66,11 +70,15 @@ def subsample_train_scenes(dataset: Dataset, share: float, seed: int) -> Dataset
     return replace(dataset, scenes=scenes)
 
 
-def main() -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--variants", default=",".join(VARIANTS), help="comma-separated names")
-    args = parser.parse_args()
+    parser.add_argument("--data", type=Path, default=None, help="(the default synthetic set)")
+    parser.add_argument(
+        "--epochs", type=int, default=TrainConfig.epochs, help=f"({TrainConfig.epochs})"
+    )
+    args = parser.parse_args(argv)
     names = [v for v in args.variants.split(",") if v]
     unknown = [v for v in names if v not in VARIANTS]
     if unknown:
@@ -78,7 +86,7 @@ def main() -> int:
         return 2
     torch.set_num_threads(2)
     tax = default_taxonomy()
-    root = resolve_data_root(None)
+    root = resolve_data_root(args.data)
     dataset = load_dataset(root, tax)
     truth = load_truth(root)
     if truth is None:
@@ -96,7 +104,9 @@ def main() -> int:
         max_pairs = fields.pop("max_train_pairs", None)
         share = fields.pop("train_scenes", None)
         data = dataset if share is None else subsample_train_scenes(dataset, share, args.seed)
-        cfg = TrainConfig(seed=args.seed, embedding=EmbeddingConfig(**emb), **fields)
+        cfg = TrainConfig(
+            seed=args.seed, epochs=args.epochs, embedding=EmbeddingConfig(**emb), **fields
+        )
         res = train(data, tax, cfg, max_train_pairs=max_pairs)
         ref, _ = scene_graphs(test, res.spec, cfg.labels, truth, reference_source_only=True)
         rep = report(predict_graphs(res.model, ref), res.thresholds)

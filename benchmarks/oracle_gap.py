@@ -1,7 +1,7 @@
 """Where the gap to the Bayes oracle comes from: knowledge no scene graph holds vs the model.
 
     python benchmarks/oracle_gap.py [--checkpoint assets/models/deltavsg_default.pt] [--split test]
-        [--factors]
+        [--factors] [--data DIR]
 
 On the reference -> rescan pairs of the split of the default synthetic set (seed 0), it scores
 AUROC per variability for
@@ -20,13 +20,18 @@ AUROC per variability for
 
 "irreducible" = oracle - blind oracle; "model gap" = blind oracle - checkpoint; "context" =
 blind oracle - ideal class prior (all that graph context can add over exact class rates).
+
+``--data`` reads another synthetic set (its generator configuration, from its
+``synthetic_config.json``, is replayed for the blind oracle), e.g. a small one for a smoke run.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -43,26 +48,28 @@ from vsg_sim.learning.models import build_model, get_model
 from vsg_sim.learning.prediction import DEFAULT_CHECKPOINT
 from vsg_sim.synth import (
     CONTEXT_FACTORS,
-    SynthConfig,
     activity_blind_probabilities,
-    default_dataset_root,
+    read_config,
+    resolve_data_root,
 )
-from vsg_sim.synth import load_ground_truth as load_synth_truth
 
 
-def main() -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT)
     parser.add_argument("--split", default="test", choices=("validation", "test"))
     parser.add_argument("--factors", action="store_true", help="also ablate each context factor")
-    args = parser.parse_args()
+    parser.add_argument("--data", type=Path, default=None, help="(the default synthetic set)")
+    args = parser.parse_args(argv)
     tax = default_taxonomy()
-    root = default_dataset_root()
+    root = resolve_data_root(args.data)
     dataset = load_dataset(root, tax)
     truth = load_truth(root)
-    assert truth is not None, f"{root}: no ground truth (not a synthetic data set?)"
-    seed = load_synth_truth(root).seed
-    blind = activity_blind_probabilities(SynthConfig(seed=seed), tax)
+    if truth is None:
+        print(f"{root}: no ground truth (not a synthetic data set?)", file=sys.stderr)
+        return 2
+    synth_config = read_config(root)  # the default set's: SynthConfig(seed=0)
+    blind = activity_blind_probabilities(synth_config, tax)
     blind_truth = {}
     for (ref, rescan), (ids, _) in truth.items():
         b_ids, b_probs = blind[ref]
@@ -75,8 +82,8 @@ def main() -> int:
     labels = ck.config.labels
     rows: dict[str, list[float]] = {}
 
-    def score(name: str, model: object, graphs: list) -> None:
-        rep = report(predict_graphs(model, graphs))  # type: ignore[arg-type]
+    def score(name: str, model: Any, graphs: list[Any]) -> None:
+        rep = report(predict_graphs(model, graphs))
         rows[name] = [float(rep[v]["auroc"]) for v in VARIABILITIES]
 
     graphs, _ = scene_graphs(scenes, ck.spec, labels, truth, reference_source_only=True)
@@ -100,7 +107,7 @@ def main() -> int:
     score("ideal class prior (exact class rates)", oracle, ideal_graphs)
     if args.factors:
         for factor in CONTEXT_FACTORS:
-            probs = activity_blind_probabilities(SynthConfig(seed=seed), tax, without=[factor])
+            probs = activity_blind_probabilities(synth_config, tax, without=[factor])
             t = {key: (ids, probs[key[0]][1]) for key, (ids, _) in truth.items()}
             g, _ = scene_graphs(scenes, ck.spec, labels, t, reference_source_only=True)
             score(f"blind oracle without the {factor} factor", oracle, g)

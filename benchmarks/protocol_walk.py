@@ -8,6 +8,8 @@ table: per row the switches, VSG-Planner's "shorter than Coverage" with its 95% 
 ties, its share of the possible saving, the same for vsg_true_prob, the trials and the
 command) and ``walk.json`` in ``--out``; every row's own outputs go to ``--out/<row>/``.
 Rows after the walk (``viewpoint``, ``euclidean``) are side branches from the default.
+``--data``, ``--max-pairs`` and ``--n`` make smoke runs (e.g. ``--rows default --max-pairs 1
+--n 1``).
 """
 
 from __future__ import annotations
@@ -15,18 +17,20 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from vsg_sim.benchmark import BenchmarkConfig, run_benchmark
-from vsg_sim.benchmark.protocol import PROTOCOLS, Protocol
+from vsg_sim.benchmark.protocol import PROTOCOLS, ChangeKind, Protocol
 from vsg_sim.data.fileio import atomic_write_json, atomic_write_text
 
 PLANNERS = ("coverage", "vsg", "vsg_true_prob", "oracle")
 BASE = PROTOCOLS["default"]
-SP = ("state", "position")
+SP: tuple[ChangeKind, ...] = ("state", "position")
 #: (row name, switches as on the command line, the protocol)
 ROWS: tuple[tuple[str, str, Protocol], ...] = (
     ("default", "", BASE),
@@ -47,19 +51,24 @@ ROWS: tuple[tuple[str, str, Protocol], ...] = (
 )
 
 
-def _pct(e: dict) -> str:
+def _pct(e: dict[str, Any]) -> str:
     lo, hi = e["ci95"]
     return f"{100 * e['value']:.1f}% [{100 * lo:.1f}, {100 * hi:.1f}]"
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=Path("runs/protocol_walk"))
     ap.add_argument("--rows", default=",".join(r[0] for r in ROWS), help="rows to run")
     ap.add_argument("--max-pairs", type=int, default=None, help="a smaller run (smoke)")
+    ap.add_argument("--data", type=Path, default=None, help="(the default synthetic set)")
+    ap.add_argument("--n", default=None, help="change counts, e.g. 1,2 (default 1..10)")
     args = ap.parse_args(argv)
+    n_values = (
+        BenchmarkConfig.n_values if args.n is None else tuple(int(x) for x in args.n.split(","))
+    )
     wanted = set(args.rows.split(","))
     lines = [
         "| step | switches | vsg shorter than Coverage | ties | vsg share of possible saving "
@@ -79,6 +88,8 @@ def main(argv: list[str] | None = None) -> int:
             record_pairs=0,
             protocol=protocol,
             max_pairs=args.max_pairs,
+            data=args.data,
+            n_values=n_values,
         )
         t0 = time.perf_counter()
         doc = run_benchmark(config)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -26,13 +27,13 @@ from vsg_sim.recording.web import serve_web_viewer  # noqa: E402
 from vsg_sim.recording.writer import CHANGE_RGB, RecordingError  # noqa: E402
 
 
-def main() -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("recording", type=Path)
     parser.add_argument("--out", type=Path, default=Path("web_viewer.jpg"))
     parser.add_argument("--size", default="1600x1000", help="browser window, WxH (1600x1000)")
     parser.add_argument("--quality", type=int, default=80, help="JPEG quality (80)")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     expected = read_recording(args.recording)
     width, height = (int(v) for v in args.size.split("x"))
 
