@@ -238,8 +238,10 @@ def _chromium_or_skip() -> None:
         pytest.skip("the playwright package is not installed")
 
 
+@pytest.mark.slow
 def test_web_viewer_screenshot_tiny(synthetic_root: Path, tmp_path: Path) -> None:
-    """A one-episode recording in headless Chromium (about a minute: WebGL on the CPU)."""
+    """A one-episode recording in headless Chromium: about a minute (WebGL on the CPU), so
+    ``make test-slow``; ``make test`` drives the same helpers in the browser test."""
     _chromium_or_skip()
     from vsg_sim.benchmark import BenchmarkConfig, run_benchmark
 
