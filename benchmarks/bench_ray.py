@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 
 from vsg_sim.benchmark import QUICK_N, QUICK_PAIRS, BenchmarkConfig, run_benchmark
-from vsg_sim.benchmark.journal import read_journal
+from vsg_sim.runtime.journal import read_journal
 from vsg_sim.runtime import ExecutorConfig
 
 WORKERS = (1, 2)
@@ -106,7 +106,7 @@ def table_once(table: str, workers: int, out: Path, data: Any) -> tuple[dict[str
         Plan,
         run_experiments,
     )
-    from vsg_sim.learning.experiments.tasks import RayRunExecutor
+    from vsg_sim.runtime import RayExecutor
 
     dataset, taxonomy, truth = data
     shutil.rmtree(out, ignore_errors=True)
@@ -118,7 +118,7 @@ def table_once(table: str, workers: int, out: Path, data: Any) -> tuple[dict[str
         max_train_pairs=QUICK_TRAIN_PAIRS,
         quick=True,
     )
-    executor = RayRunExecutor(workers=workers)
+    executor = RayExecutor(workers=workers)
     t0 = time.perf_counter()
     res = run_experiments(dataset, taxonomy, plan, out, truth, progress=False, executor=executor)
     wall = time.perf_counter() - t0

@@ -198,7 +198,7 @@ def bench_planners(trials: int, n_objects: int, seed: int, noises: tuple[float, 
         while len(dist["coverage"]) < trials:
             n = int(rng.integers(1, 6))
             ep = random_problem(rng, n_objects, n, prob_noise=noise)
-            if ep.truth.changed.sum() < n:
+            if ep.changed.sum() < n:
                 continue
             for name in names:
                 kw: dict = {"tsp_config": cfg}
@@ -207,7 +207,7 @@ def bench_planners(trials: int, n_objects: int, seed: int, noises: tuple[float, 
                 planner = make_planner(name, **kw)
                 t0 = time.perf_counter()
                 res = simulate_on_matrix(
-                    planner, ep.problem, ep.truth.changed, true_probs=ep.truth.true_probs
+                    planner, ep.problem, ep.changed, true_probs=ep.true_probs
                 )
                 secs[name] += time.perf_counter() - t0
                 dist[name].append(res.distance)
