@@ -17,7 +17,7 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from vsg_sim.data.taxonomy import GROUP_LEVELS, GroupLevel, Taxonomy, suggest
+from vsg_sim.data.taxonomy import GROUP_LEVELS, GroupLevel, suggest
 
 NodeEncoding = Literal["binary", "pca"]
 EdgeFrame = Literal["invariant", "scan", "reference"]
@@ -217,13 +217,3 @@ class EmbeddingSpec:
             )
         except (KeyError, TypeError, AttributeError) as exc:
             raise EmbeddingError(f"malformed embedding spec ({exc!r})") from exc
-
-    def check_taxonomy(self, taxonomy: Taxonomy) -> None:
-        """Raise :class:`EmbeddingError` if ``taxonomy`` is not the one the spec was fitted on."""
-        if taxonomy.digest() != self.taxonomy_digest:
-            raise EmbeddingError(
-                "the embedding was fitted on taxonomy "
-                f"{self.taxonomy_digest[:12]}, but the data uses taxonomy {taxonomy.digest()[:12]} "
-                f"({taxonomy.num_classes} classes); class ids would mean different things. "
-                "Retrain on this data or load the data with the checkpoint's taxonomy."
-            )

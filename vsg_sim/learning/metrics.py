@@ -25,7 +25,7 @@ reported beside them (``macro_*``).
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -315,9 +315,3 @@ def format_report(rep: Mapping[str, Any], title: str = "") -> str:
         f"recall {o['recall']:.3f}; macro AUROC {o['macro_auroc']:.3f}"
     )
     return "\n".join(lines)
-
-
-def iter_columns(preds: Predictions) -> Iterable[tuple[str, NDArray[np.bool_], FloatArray]]:
-    for k, name in enumerate(VARIABILITIES):
-        y, p = preds.column(k)
-        yield name, y, p

@@ -141,13 +141,6 @@ class Predictor:
         return VariableSceneGraph(scan, prob, self.checkpoint.thresholds, self.model.name)
 
 
-def predict_scan(
-    scan: Scan, checkpoint: Path | str = DEFAULT_CHECKPOINT, taxonomy: Taxonomy | None = None
-) -> VariableSceneGraph:
-    """One-shot :meth:`Predictor.predict` (loads the checkpoint each call)."""
-    return Predictor.from_checkpoint(checkpoint, taxonomy).predict(scan)
-
-
 def format_vsg(vsg: VariableSceneGraph) -> str:
     lines = [f"scan {vsg.scan.scan_id} ({vsg.model}): change probabilities per object"]
     lines.append(f"{'id':>6s}  {'label':24s}" + "".join(f"{v:>10s}" for v in VARIABILITIES))
