@@ -415,15 +415,3 @@ def build_template(
     e = np.maximum(np.asarray(extent, dtype=np.float64), 0.02)
     q = (np.round(e / _EXTENT_QUANTUM) * _EXTENT_QUANTUM).tolist()
     return _cached_shape(kind, (q[0], q[1], q[2]), frozenset(states))
-
-
-def box_probes(extent: np.ndarray) -> FloatArray:
-    """(7, 3) probe points of a plain box: its centre and points just inside its six faces."""
-    h = np.asarray(extent, dtype=np.float64) / 2.0
-    pts = [np.zeros(3)]
-    for axis in range(3):
-        for sign in (-1.0, 1.0):
-            p = np.zeros(3)
-            p[axis] = 0.8 * sign * h[axis]
-            pts.append(p)
-    return np.array(pts)

@@ -11,7 +11,6 @@ from vsg_sim.envs.robot import RobotConfig
 from vsg_sim.envs.templates import (
     TEMPLATE_CLASSES,
     TEMPLATE_KINDS,
-    box_probes,
     build_template,
     class_rgba,
     template_kind,
@@ -74,7 +73,6 @@ def test_class_colours_are_stable_and_lit_states_glow() -> None:
     assert class_rgba("chair") != class_rgba("table")
     assert class_rgba("lamp", frozenset({"on"})) != class_rgba("lamp", frozenset({"off"}))
     assert template_kind("toilet") == "toilet" and template_kind("cup") is None
-    assert box_probes(np.ones(3)).shape == (7, 3)
 
 
 def test_unknown_template_kind_names_the_known_ones() -> None:
