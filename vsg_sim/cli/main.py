@@ -53,7 +53,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     command = args[0]
     if command not in COMMANDS:
-        from vsg_sim.data.taxonomy import suggest
+        from vsg_sim.suggestions import suggest
 
         print(f"error: {suggest(command, list(COMMANDS), 'command')}", file=sys.stderr)
         print(usage(), file=sys.stderr)

@@ -13,7 +13,6 @@ coarser taxonomy, so a class can be re-labelled for the taxonomy ablation with
 from __future__ import annotations
 
 import csv
-import difflib
 import hashlib
 import io
 from dataclasses import dataclass, field
@@ -23,6 +22,7 @@ from typing import Literal
 
 from vsg_sim.data.assets import ASSETS_DIR, asset_path
 from vsg_sim.data.fileio import read_regular_file
+from vsg_sim.suggestions import suggest
 
 TAXONOMY_DIR = ASSETS_DIR / "taxonomy"
 
@@ -45,13 +45,6 @@ ATTRIBUTE_CATEGORIES = (
 
 class TaxonomyError(ValueError):
     """A taxonomy file is malformed or a name is not part of the taxonomy."""
-
-
-def suggest(name: str, known: list[str] | tuple[str, ...], what: str) -> str:
-    """An error message for an unknown ``name`` that lists close matches among ``known``."""
-    close = difflib.get_close_matches(name, list(known), n=3, cutoff=0.6)
-    hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
-    return f"unknown {what} {name!r}.{hint} ({len(known)} known {what}s)"
 
 
 @dataclass(frozen=True)

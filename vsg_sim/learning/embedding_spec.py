@@ -17,7 +17,8 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from vsg_sim.data.taxonomy import GROUP_LEVELS, GroupLevel, suggest
+from vsg_sim.data.taxonomy import GROUP_LEVELS, GroupLevel
+from vsg_sim.suggestions import suggest
 
 NodeEncoding = Literal["binary", "pca"]
 EdgeFrame = Literal["invariant", "scan", "reference"]

@@ -14,10 +14,10 @@ from dataclasses import asdict, dataclass, field
 from typing import Any, Literal
 
 from vsg_sim.data.labels import LabelConfig
-from vsg_sim.data.taxonomy import suggest
 from vsg_sim.learning.dataset import TrainingError
 from vsg_sim.learning.embedding import EmbeddingConfig
 from vsg_sim.learning.models import model_class
+from vsg_sim.suggestions import suggest
 
 PosWeight = Literal["inverse", "sqrt", "none"]
 POS_WEIGHTS: tuple[PosWeight, ...] = ("inverse", "sqrt", "none")

@@ -12,7 +12,6 @@ from __future__ import annotations
 import inspect
 from typing import Any
 
-from vsg_sim.data.taxonomy import suggest
 from vsg_sim.learning.embedding import FeatureLayout
 from vsg_sim.learning.models.base import ChangeModel, ModelError
 from vsg_sim.learning.models.class_prior import BayesOracle, ClassPrior
@@ -21,6 +20,7 @@ from vsg_sim.learning.models.layout_transformer import LayoutTransformer
 from vsg_sim.learning.models.mlp import MLP
 from vsg_sim.learning.models.scg import SCGTransformer
 from vsg_sim.learning.models.triplet_gnn import TripletConv, TripletGNN
+from vsg_sim.suggestions import suggest
 
 MODELS: dict[str, type[ChangeModel]] = {
     cls.name: cls
@@ -46,9 +46,7 @@ def model_class(name: str) -> type[ChangeModel]:
     try:
         return MODELS[name]
     except KeyError:
-        raise ModelError(
-            suggest(name, list(MODELS), "model") + f"; known models: {', '.join(MODELS)}"
-        ) from None
+        raise ModelError(suggest(name, MODELS, "model", list_known=True)) from None
 
 
 def get_model(name: str, **kwargs: Any) -> ChangeModel:
