@@ -8,6 +8,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -16,6 +17,7 @@ from numpy.typing import NDArray
 from vsg_sim.benchmark.protocol import Protocol, counted_changes, counted_probabilities
 from vsg_sim.data.labels import LabelConfig, pair_labels
 from vsg_sim.data.scene import Dataset
+from vsg_sim.data.statistics import class_change_counts, smoothed_class_rates
 from vsg_sim.data.taxonomy import Taxonomy
 
 
@@ -24,19 +26,20 @@ def class_change_rates(
 ) -> np.ndarray:
     """(C, 3) per-class change rates on the TRAINING split's reference -> rescan pairs.
 
-    ``(k_cv + smoothing * p_v) / (n_cv + smoothing)`` with ``k`` changes among ``n`` defined
-    labels and ``p_v`` the overall rate (classes never seen get ``p_v``).
+    :func:`vsg_sim.data.statistics.smoothed_class_rates` (the formula) of the counts over every
+    reference object against each rescan of the training scenes; classes never seen get the
+    overall rate.
     """
-    k = np.zeros((num_classes, 3))
-    n = np.zeros((num_classes, 3))
-    for scene in dataset.split("train"):
-        cls = scene.reference.objects.class_ids
-        for rescan in scene.rescans:
-            lab = pair_labels(scene, scene.scene_id, rescan.scan_id, labels)
-            np.add.at(k, cls, lab.y & lab.mask)
-            np.add.at(n, cls, lab.mask)
-    overall = k.sum(0) / np.maximum(n.sum(0), 1)
-    return (k + smoothing * overall) / (n + smoothing)
+
+    def entries() -> Iterator[tuple[NDArray[np.int64], NDArray[np.bool_], NDArray[np.bool_]]]:
+        for scene in dataset.split("train"):
+            cls = scene.reference.objects.class_ids
+            for rescan in scene.rescans:
+                lab = pair_labels(scene, scene.scene_id, rescan.scan_id, labels)
+                yield cls, lab.y, lab.mask
+
+    k, n = class_change_counts(entries(), num_classes)
+    return smoothed_class_rates(k, n, smoothing)
 
 
 def inspectable_rows(objects: Any, taxonomy: Taxonomy) -> NDArray[np.int64]:

@@ -7,18 +7,88 @@ each of its rescans), the unit of ``real_3rscan_change_statistics.json``:
 * ``removed``: instance label among all reference objects;
 * ``nonrigid``: listed in the rescan's ``nonrigid`` annotation (full-form rescans only);
 * ``state_changed``: state label among objects that carry a state in both scans.
+
+:func:`class_change_counts` and :func:`smoothed_class_rates` are the one per-class change-rate
+estimate (counts smoothed towards the overall rate), used by the ``class_prior`` model and the
+``class_prior`` planner.
 """
 
 from __future__ import annotations
 
 from collections import Counter, defaultdict
 from collections.abc import Iterable
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
+from numpy.typing import ArrayLike, DTypeLike, NDArray
 
 from vsg_sim.data.labels import INSTANCE, POSITION, STATE, LabelConfig, pair_labels
 from vsg_sim.data.scene import SPLITS, Dataset, Scene
+
+if TYPE_CHECKING:
+    from torch import Tensor
+
+_Counts = TypeVar("_Counts", NDArray[Any], "Tensor")
+
+
+def class_change_counts(
+    entries: Iterable[tuple[ArrayLike, ArrayLike, ArrayLike]],
+    num_classes: int,
+    *,
+    num_outputs: int = 3,
+    dtype: DTypeLike = np.float64,
+) -> tuple[NDArray[Any], NDArray[Any]]:
+    r"""Changes :math:`k` and labelled objects :math:`n` per class, the counts behind
+    :func:`smoothed_class_rates`:
+
+    .. math::
+        k_{cv} = \sum_{i:\, c_i = c} y_{iv}\, m_{iv}, \qquad n_{cv} = \sum_{i:\, c_i = c} m_{iv}
+
+    over the objects :math:`i` of every entry, added in entry order, in ``dtype`` (float32 gives
+    the same sums as ``torch.Tensor.index_add_`` in the same order). The mask :math:`m` may
+    carry weights (e.g. 1/K per sampled future).
+
+    Args:
+        entries: one ``(class_ids, y, mask)`` per labelled scan pair or graph.
+        num_classes: :math:`C`; class ids index ``[0, C)``.
+        num_outputs: :math:`V`, the label columns (state, position, instance).
+        dtype: the float type of the counts.
+
+    Shapes:
+        - **class_ids:** (N,) int in ``[0, C)``
+        - **y:** (N, V) 0/1 labels (bool or float)
+        - **mask:** (N, V) bool or non-negative weights
+        - **output:** two (C, V) arrays of ``dtype``: :math:`k`, :math:`n`
+    """
+    k = np.zeros((num_classes, num_outputs), dtype=dtype)
+    n = np.zeros_like(k)
+    for cls, y, mask in entries:
+        m = np.asarray(mask, dtype=dtype)
+        c = np.asarray(cls, dtype=np.int64)
+        np.add.at(k, c, np.asarray(y, dtype=dtype) * m)
+        np.add.at(n, c, m)
+    return k, n
+
+
+def smoothed_class_rates(changes: _Counts, labelled: _Counts, smoothing: float = 2.0) -> _Counts:
+    r"""Per-class change rates, each smoothed towards the overall rate of its column.
+
+    .. math::
+        \hat p_{cv} = \frac{k_{cv} + \alpha\, \bar p_v}{n_{cv} + \alpha}, \qquad
+        \bar p_v = \frac{\sum_c k_{cv}}{\max(\sum_c n_{cv},\ 1)},
+
+    with :math:`k` changes among :math:`n` labelled objects (:func:`class_change_counts`) and
+    :math:`\alpha` = ``smoothing`` pseudo-counts. A class never seen gets :math:`\bar p_v`;
+    with nothing labelled every rate is 0. The one class-rate formula of the project: the
+    ``class_prior`` planner calls it on float64 numpy counts, the ``class_prior`` model on float32
+    torch tensors (the same operations on either type).
+
+    Shapes:
+        - **changes, labelled:** (C, V), numpy arrays or torch tensors
+        - **output:** (C, V), the type and dtype of the input
+    """
+    overall = changes.sum(0) / labelled.sum(0).clip(min=1)
+    return (changes + smoothing * overall) / (labelled + smoothing)
 
 
 class _Tally:

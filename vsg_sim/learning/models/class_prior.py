@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch import Tensor
 from torch_geometric.data import Data
 
+from vsg_sim.data.statistics import class_change_counts, smoothed_class_rates
 from vsg_sim.learning.models.base import NUM_OUTPUTS, ChangeModel, ModelError, check_positive
 
 _EPS = 1e-4
@@ -27,7 +29,9 @@ class ClassPrior(ChangeModel):
 
     with :math:`k_{cv}` changes out of :math:`n_{cv}` labelled objects, :math:`\bar p_v` the
     overall training rate and :math:`\alpha` the smoothing strength (classes never seen in
-    training get :math:`\bar p_v`). The output is :math:`\mathrm{logit}(\hat p_{c_i v})`.
+    training get :math:`\bar p_v`; :func:`vsg_sim.data.statistics.smoothed_class_rates`, the
+    formula the ``class_prior`` planner uses too). The output is
+    :math:`\mathrm{logit}(\hat p_{c_i v})`.
 
     Args:
         num_classes: number of class groups (``FeatureLayout.num_groups``).
@@ -58,14 +62,14 @@ class ClassPrior(ChangeModel):
     def fit_statistics(self, graphs: list[Data]) -> None:
         if not graphs:
             raise ModelError("class_prior needs training graphs to count change rates")
-        c = self.rates.shape[0]
-        k = torch.zeros(c, NUM_OUTPUTS)
-        n = torch.zeros(c, NUM_OUTPUTS)
-        for g in graphs:
-            k.index_add_(0, g.cls, (g.y * g.mask).float())
-            n.index_add_(0, g.cls, g.mask.float())
-        overall = k.sum(0) / n.sum(0).clamp_min(1.0)
-        self.rates.copy_((k + self.smoothing * overall) / (n + self.smoothing))
+        k, n = class_change_counts(
+            ((g.cls.numpy(), g.y.numpy(), g.mask.numpy()) for g in graphs),
+            self.rates.shape[0],
+            num_outputs=NUM_OUTPUTS,
+            dtype=np.float32,
+        )
+        rates = smoothed_class_rates(torch.from_numpy(k), torch.from_numpy(n), self.smoothing)
+        self.rates.copy_(rates)
         self.fitted.fill_(True)
 
     def forward(self, data: Data) -> Tensor:
