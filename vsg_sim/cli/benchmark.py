@@ -1,7 +1,8 @@
 """``python -m vsg_sim.benchmark``: planners compared in the simulated robot.
 
-Every flag maps to a field of :class:`vsg_sim.benchmark.BenchmarkConfig` (the module docstring
-of :mod:`vsg_sim.benchmark.runner` describes the run and its outputs).
+Every field of :class:`vsg_sim.benchmark.BenchmarkConfig` has a flag, whose default is read
+from the field (``tests/cli/test_flags_match_configs.py`` checks both); the module docstring of
+:mod:`vsg_sim.benchmark.runner` describes the run and its outputs.
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ from pathlib import Path
 from typing import Any
 
 from vsg_sim.benchmark import (
-    DEFAULT_PLANNERS,
     QUICK_N,
     QUICK_PAIRS,
     BenchmarkConfig,
@@ -22,58 +22,34 @@ from vsg_sim.benchmark import (
     format_benchmark_summary,
     run_benchmark,
 )
+from vsg_sim.benchmark.config import protocol_preset
 from vsg_sim.benchmark.protocol import CHARGES, METRICS, PROTOCOLS, SENSINGS, Protocol
-from vsg_sim.cli.common import run_command
+from vsg_sim.cli.common import field_default, run_command
 from vsg_sim.cli.executors import add_executor_arguments, executor_config_from_args
 from vsg_sim.data.scene import SPLITS
 from vsg_sim.runtime import RunInterrupted
 
+#: Fields of :class:`BenchmarkConfig` that no flag sets, and why (none: every field has one).
+FIELDS_WITHOUT_FLAGS: dict[str, str] = {}
+
+
+def _default(name: str) -> Any:
+    return field_default(BenchmarkConfig, name)
+
+
+def format_n(values: Sequence[int]) -> str:
+    """The ``--n`` text of ``values``: ``1-10`` for consecutive values, else ``1,3,5``."""
+    v = sorted(values)
+    if len(v) > 1 and v == list(range(v[0], v[-1] + 1)):
+        return f"{v[0]}-{v[-1]}"
+    return ",".join(str(x) for x in v)
+
 
 def build_parser() -> argparse.ArgumentParser:
-    d = BenchmarkConfig.__dataclass_fields__
     parser = argparse.ArgumentParser(
         prog="python -m vsg_sim.benchmark", description=__doc__.split("\n")[0]
     )
-    parser.add_argument(
-        "--data",
-        type=Path,
-        default=None,
-        help="data set root (default: the embedded synthetic set)",
-    )
-    parser.add_argument(
-        "--split",
-        choices=SPLITS,
-        default=d["split"].default,
-        help="split of the trial pairs (test)",
-    )
-    parser.add_argument(
-        "--planners", default=",".join(DEFAULT_PLANNERS), help="comma-separated planner names"
-    )
-    parser.add_argument("--n", default="1-10", help="n values: '1-10', '1,3,5' (default 1-10)")
-    parser.add_argument(
-        "--seed", type=int, default=d["seed"].default, help="the seed of everything (0)"
-    )
-    parser.add_argument(
-        "--workers",
-        type=int,
-        default=None,
-        help="parallel processes, or Ray tasks at a time (1; ray: every CPU)",
-    )
-    parser.add_argument(
-        "--checkpoint", type=Path, default=None, help="DeltaVSG checkpoint (default: shipped)"
-    )
-    parser.add_argument(
-        "--max-pairs", type=int, default=None, help="use only this many pairs (seeded choice)"
-    )
-    parser.add_argument(
-        "--record-pairs", type=int, default=d["record_pairs"].default, help="pairs in the .rrd (8)"
-    )
-    parser.add_argument(
-        "--quick", action="store_true", help=f"{QUICK_PAIRS} pairs, n in {QUICK_N}: a smoke run"
-    )
-    parser.add_argument(
-        "--out", type=Path, default=d["out"].default, help="output folder (runs/benchmark)"
-    )
+    _add_run_arguments(parser)
     add_executor_arguments(parser)
     parser.add_argument(
         "--resume",
@@ -83,13 +59,82 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--restart", action="store_true", help="discard an interrupted run in --out and start over"
     )
-    proto = parser.add_argument_group(
-        "protocol", "what counts and how it is paid (a preset, then single switches over it)"
+    _add_protocol_arguments(
+        parser.add_argument_group(
+            "protocol", "what counts and how it is paid (a preset, then single switches over it)"
+        )
     )
+    return parser
+
+
+def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    """The flags of the run's fields: data, split, planners, n, seed, workers, outputs."""
+    parser.add_argument(
+        "--data",
+        type=Path,
+        default=_default("data"),
+        help="data set root (default: the embedded synthetic set)",
+    )
+    parser.add_argument(
+        "--split",
+        choices=SPLITS,
+        default=_default("split"),
+        help=f"split of the trial pairs ({_default('split')})",
+    )
+    parser.add_argument(
+        "--planners",
+        default=",".join(_default("planners")),
+        help="comma-separated planner names (default: %(default)s)",
+    )
+    n_text = format_n(_default("n_values"))
+    parser.add_argument("--n", default=n_text, help=f"n values: '1-10', '1,3,5' ({n_text})")
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=_default("seed"),
+        help=f"the seed of everything ({_default('seed')})",
+    )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help=f"parallel processes, or Ray tasks at a time ({_default('workers')}; ray: every CPU)",
+    )
+    parser.add_argument(
+        "--checkpoint",
+        type=Path,
+        default=_default("checkpoint"),
+        help="DeltaVSG checkpoint (default: shipped)",
+    )
+    parser.add_argument(
+        "--max-pairs",
+        type=int,
+        default=_default("max_pairs"),
+        help="use only this many pairs (seeded choice; default: all)",
+    )
+    parser.add_argument(
+        "--record-pairs",
+        type=int,
+        default=_default("record_pairs"),
+        help=f"pairs in the .rrd ({_default('record_pairs')})",
+    )
+    parser.add_argument(
+        "--quick", action="store_true", help=f"{QUICK_PAIRS} pairs, n in {QUICK_N}: a smoke run"
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=_default("out"),
+        help=f"output folder ({_default('out')})",
+    )
+
+
+def _add_protocol_arguments(proto: argparse._ArgumentGroup) -> None:
+    """``--protocol`` (a preset, default the field's) and the single switches over it."""
     proto.add_argument(
         "--protocol",
         choices=sorted(PROTOCOLS),
-        default="default",
+        default=protocol_preset(_default("protocol")),
         help="preset: 'default' (every change, driven metres, object sensing) or 'paper' "
         "(the published protocol: state+position, planned on 2-D centroids, charged on the "
         "target's 3-D centroids, labels read on visit)",
@@ -108,7 +153,6 @@ def build_parser() -> argparse.ArgumentParser:
     proto.add_argument(
         "--charge", choices=CHARGES, default=None, help="what a path costs (preset's)"
     )
-    return parser
 
 
 def protocol_from_args(args: argparse.Namespace) -> Protocol:
@@ -153,7 +197,7 @@ def config_from_args(args: argparse.Namespace) -> BenchmarkConfig:
         planners=tuple(p.strip() for p in args.planners.split(",") if p.strip()),
         n_values=parse_n(args.n),
         seed=args.seed,
-        workers=1 if args.workers is None else args.workers,
+        workers=_default("workers") if args.workers is None else args.workers,
         checkpoint=args.checkpoint,
         max_pairs=args.max_pairs,
         record_pairs=args.record_pairs,

@@ -1,4 +1,5 @@
-"""What every command-line entry point shares: expected errors become one line and exit 2.
+"""What every command-line entry point shares: expected errors become one line and exit 2;
+flags whose defaults are read from the fields of a config dataclass (one source of defaults).
 
 Expected errors (bad files, unknown names, unwritable folders ...) print ``error: ...`` on
 stderr, without a traceback; set ``VSG_SIM_DEBUG=1`` to see the traceback instead. A reader
@@ -9,10 +10,12 @@ status 141, as for tools stopped by SIGPIPE.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import select
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 from vsg_sim.data.fileio import OutputError
 from vsg_sim.data.taxonomy import TaxonomyError
@@ -69,3 +72,46 @@ def _silence_stdout() -> None:
         os.close(devnull)
     except (OSError, ValueError):  # stdout without a file descriptor (captured in tests)
         pass
+
+
+def field_default(cls: type, name: str) -> Any:
+    """The default of field ``name`` of dataclass ``cls`` (a ``default_factory``'s value).
+
+    Raises:
+        KeyError: ``cls`` has no field ``name``.
+        TypeError: the field has no default.
+    """
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    f = fields[name]
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    raise TypeError(f"{cls.__name__}.{name} has no default")
+
+
+def add_field_flags(
+    parser: argparse.ArgumentParser | argparse._ArgumentGroup,
+    cls: type,
+    names: Sequence[str],
+    helps: Mapping[str, str] | None = None,
+) -> None:
+    """One ``--field-name`` flag per scalar (int, float, str) field of dataclass ``cls``, typed
+    and defaulted by the field's default; read them back with :func:`field_values`."""
+    for name in names:
+        default = field_default(cls, name)
+        kind = type(default)
+        if kind not in (int, float, str):
+            raise TypeError(f"{cls.__name__}.{name}: no generated flag for a {kind.__name__}")
+        text = (helps or {}).get(name, "")
+        parser.add_argument(
+            "--" + name.replace("_", "-"),
+            type=kind,
+            default=default,
+            help=f"{text} ({default})" if text else f"({default})",
+        )
+
+
+def field_values(args: argparse.Namespace, names: Sequence[str]) -> dict[str, Any]:
+    """The values of the flags :func:`add_field_flags` added for ``names``, by field name."""
+    return {name: getattr(args, name) for name in names}

@@ -28,21 +28,43 @@ from vsg_sim.data.statistics import dataset_statistics, format_statistics
 from vsg_sim.synth import SynthConfig, resolve_data_root
 
 _SYNTH = SynthConfig()
+_LABELS = LabelConfig()
+_CALIBRATED = "calibrated to 3RScan (vsg_sim.synth.config); set it through SynthConfig in Python"
+#: Fields of :class:`SynthConfig` that ``generate`` has no flag for, and why
+#: (``tests/cli/test_flags_match_configs.py`` checks that every other field has one; every
+#: :class:`LabelConfig` field has a flag in ``stats`` and ``labels``).
+FIELDS_WITHOUT_FLAGS: dict[str, str] = {
+    "splits": "scaled from 3RScan's (385, 47, 46) to --scenes; set it through SynthConfig",
+    "rescan_histogram": _CALIBRATED,
+    "objects_per_scan": _CALIBRATED,
+    "min_objects": _CALIBRATED,
+    "max_objects": _CALIBRATED,
+    "added_per_rescan": _CALIBRATED,
+    "min_move": _CALIBRATED,
+    "scan_noise": _CALIBRATED,
+    "state_change_rate": _CALIBRATED,
+}
 
 
-def _label_config(args: argparse.Namespace) -> LabelConfig:
+def label_config_from_args(args: argparse.Namespace) -> LabelConfig:
+    """The :class:`LabelConfig` of ``--epsilon`` / ``--position-rule`` (``stats``, ``labels``)."""
     return LabelConfig(epsilon=args.epsilon, position_rule=args.position_rule)
 
 
-def cmd_generate(args: argparse.Namespace) -> int:
-    from vsg_sim.synth import write_synthetic
-
-    config = SynthConfig(
+def synth_config_from_args(args: argparse.Namespace) -> SynthConfig:
+    """The :class:`SynthConfig` of ``generate``'s flags (the other fields at their defaults)."""
+    return SynthConfig(
         num_scenes=args.scenes,
         seed=args.seed,
         context_strength=args.context_strength,
         activity_sigma=args.activity_spread,
     )
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    from vsg_sim.synth import write_synthetic
+
+    config = synth_config_from_args(args)
     out = write_synthetic(args.out, config, overwrite=args.overwrite)
     print(f"wrote {config.num_scenes} scenes to {out}")
     return 0
@@ -56,7 +78,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_stats(args: argparse.Namespace) -> int:
-    config = _label_config(args)  # bad flags fail before the data set is read
+    config = label_config_from_args(args)  # bad flags fail before the data set is read
     dataset = load_dataset(resolve_data_root(args.root), progress=not args.json)
     stats = dataset_statistics(dataset, config)
     print(json.dumps(stats, indent=1) if args.json else format_statistics(stats))
@@ -64,7 +86,7 @@ def cmd_stats(args: argparse.Namespace) -> int:
 
 
 def cmd_labels(args: argparse.Namespace) -> int:
-    config = _label_config(args)
+    config = label_config_from_args(args)
     dataset = load_dataset(resolve_data_root(args.root))
     scene = dataset.scene_of_scan(args.source)
     lab = pair_labels(scene, args.source, args.target, config)
@@ -109,8 +131,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     g = sub.add_parser("generate", help="write a synthetic 3RScan-format data set")
     g.add_argument("--out", type=Path, required=True, help="output folder (must not exist)")
-    g.add_argument("--scenes", type=int, default=478, help="number of reference scenes (478)")
-    g.add_argument("--seed", type=int, default=0, help="random seed (0)")
+    g.add_argument(
+        "--scenes",
+        type=int,
+        default=_SYNTH.num_scenes,
+        help=f"number of reference scenes ({_SYNTH.num_scenes})",
+    )
+    g.add_argument("--seed", type=int, default=_SYNTH.seed, help=f"random seed ({_SYNTH.seed})")
     g.add_argument(
         "--context-strength",
         type=float,
@@ -141,14 +168,14 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument(
             "--epsilon",
             type=float,
-            default=LabelConfig.epsilon,
-            help="position change threshold in metres (0.1)",
+            default=_LABELS.epsilon,
+            help=f"position change threshold in metres ({_LABELS.epsilon:g})",
         )
         p.add_argument(
             "--position-rule",
             choices=POSITION_RULES,
-            default=LabelConfig.position_rule,
-            help="how a move is decided (either)",
+            default=_LABELS.position_rule,
+            help=f"how a move is decided ({_LABELS.position_rule})",
         )
 
     v = sub.add_parser("validate", help="read a data set and check every file")

@@ -8,7 +8,7 @@ import argparse
 from vsg_sim.runtime import EXECUTORS, ExecutorConfig
 
 
-def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
+def add_executor_arguments(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
     parser.add_argument(
         "--executor",
         choices=EXECUTORS,

@@ -29,7 +29,7 @@ from typing import Any
 
 import torch
 
-from vsg_sim.cli.common import run_command
+from vsg_sim.cli.common import field_default, run_command
 from vsg_sim.cli.executors import add_executor_arguments, executor_config_from_args
 from vsg_sim.data.fileio import check_writable_dir
 from vsg_sim.learning.embedding import EDGE_RELATIONS
@@ -59,9 +59,6 @@ from vsg_sim.learning.experiments.futures_study import (
     run_futures_study,
 )
 from vsg_sim.learning.experiments.studies import (
-    BEST_EDGE_RELATIONS,
-    BEST_FUTURES,
-    BEST_PAIRS,
     StudyPlan,
     load_study_data,
 )
@@ -78,8 +75,29 @@ QUICK_STUDY_MODELS: dict[str, tuple[str, ...]] = {
 }
 QUICK_DRAWS = 1000
 QUICK_BOOTSTRAP = 200
+#: Fields of :class:`Plan` (paper tables) and :class:`StudyPlan` (``--table``) that no flag
+#: sets, and why; every other field has a flag whose default is the field's
+#: (``tests/cli/test_flags_match_configs.py`` checks both).
+FIELDS_WITHOUT_FLAGS: dict[str, dict[str, str]] = {
+    "Plan": {
+        "skipped": "derived: the Table I models --quick leaves out (QUICK_SKIP)",
+        "extra": "written by the command: the data root and the command line",
+    },
+    "StudyPlan": {
+        "expected.seed": "one seed for every model's draws and bootstrap (paired comparisons)",
+        "expected.min_both": "part of the within-class AUROC's definition, not a budget",
+        "expected.bootstrap_draws": "outcome draws per bootstrap replicate; set in ExpectedConfig",
+        "extra": "written by the command: the data root and the command line",
+    },
+}
 
-_DEFAULTS = TrainConfig()
+
+def _plan_default(name: str) -> Any:
+    return field_default(Plan, name)
+
+
+def _study_default(name: str) -> Any:
+    return field_default(StudyPlan, name)
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:
@@ -134,32 +152,37 @@ def parse_numbers(text: str, flag: str, kind: type = int) -> tuple[Any, ...]:
     return vals
 
 
-def training_budget(args: argparse.Namespace) -> tuple[tuple[int, ...], int, int]:
-    """(seeds, max epochs, patience): explicit flags, else the ``--quick`` or full defaults."""
+def training_budget(
+    args: argparse.Namespace, plan: type = Plan
+) -> tuple[tuple[int, ...], int, int]:
+    """(seeds, max epochs, patience): explicit flags, else the ``--quick`` defaults, else the
+    defaults of ``plan`` (:class:`Plan` or :class:`StudyPlan`)."""
     quick = bool(args.quick)
-    seeds = parse_seeds(args.seeds) if args.seeds is not None else ((0,) if quick else (0, 1, 2))
-    epochs = (
-        args.epochs if args.epochs is not None else (QUICK_EPOCHS if quick else _DEFAULTS.epochs)
+
+    def pick(given: Any, quick_value: Any, name: str) -> Any:
+        if given is not None:
+            return given
+        return quick_value if quick else field_default(plan, name)
+
+    seeds = pick(None if args.seeds is None else parse_seeds(args.seeds), (0,), "seeds")
+    return (
+        seeds,
+        pick(args.epochs, QUICK_EPOCHS, "epochs"),
+        pick(args.patience, QUICK_PATIENCE, "patience"),
     )
-    patience = (
-        args.patience
-        if args.patience is not None
-        else (QUICK_PATIENCE if quick else _DEFAULTS.patience)
-    )
-    return seeds, epochs, patience
 
 
 def study_plan_from_args(args: argparse.Namespace) -> StudyPlan:
     """The :class:`StudyPlan` of ``--table`` (``--quick`` defaults, explicit flags win)."""
     quick = bool(args.quick)
-    seeds, epochs, patience = training_budget(args)
-    expected = ExpectedConfig(
-        draws=args.draws
-        if args.draws is not None
-        else (QUICK_DRAWS if quick else ExpectedConfig.draws),
+    seeds, epochs, patience = training_budget(args, StudyPlan)
+    default: ExpectedConfig = _study_default("expected")
+    expected = replace(
+        default,
+        draws=args.draws if args.draws is not None else (QUICK_DRAWS if quick else default.draws),
         bootstrap=args.bootstrap
         if args.bootstrap is not None
-        else (QUICK_BOOTSTRAP if quick else ExpectedConfig.bootstrap),
+        else (QUICK_BOOTSTRAP if quick else default.bootstrap),
     )
     return StudyPlan(
         seeds=seeds,
@@ -192,10 +215,10 @@ def plan_from_args(args: argparse.Namespace) -> Plan:
         models = parse_models(args.models)
         skipped: tuple[str, ...] = ()
     elif quick:
-        models = tuple(m for m in TABLE1_MODELS if m not in QUICK_SKIP)
-        skipped = tuple(m for m in TABLE1_MODELS if m in QUICK_SKIP)
+        models = tuple(m for m in _plan_default("models") if m not in QUICK_SKIP)
+        skipped = tuple(m for m in _plan_default("models") if m in QUICK_SKIP)
     else:
-        models, skipped = TABLE1_MODELS, ()
+        models, skipped = _plan_default("models"), _plan_default("skipped")
     max_pairs = args.max_train_pairs
     if max_pairs is None and quick:
         max_pairs = QUICK_TRAIN_PAIRS
@@ -220,16 +243,30 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python -m vsg_sim.experiments", description=__doc__.split("\n")[0]
     )
+    _add_run_arguments(p)
+    _add_study_arguments(p.add_argument_group("studies", "what --table STUDY trains and scores"))
+    _add_budget_arguments(p.add_argument_group("training budget", "explicit values beat --quick"))
+    _add_execution_arguments(p.add_argument_group("execution"))
+    return p
+
+
+def _add_run_arguments(p: argparse.ArgumentParser) -> None:
+    """What to produce: output, data, the paper tables or a study, the models."""
+    tables = ",".join(t.removeprefix("table") for t in _plan_default("tables"))
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--data", type=Path, default=None, help="data set root (default: synthetic)")
     p.add_argument("--quick", action="store_true", help="the < 10 minute budget (module doc)")
-    p.add_argument("--seeds", default=None, help="comma-separated seeds (0,1,2; --quick: 0)")
+    p.add_argument(
+        "--seeds",
+        default=None,
+        help=f"comma-separated seeds ({','.join(map(str, _plan_default('seeds')))}; --quick: 0)",
+    )
     p.add_argument(
         "--models",
         default=None,
-        help=f"Table I models, comma-separated ({','.join(TABLE1_MODELS)})",
+        help=f"Table I models, comma-separated ({','.join(_plan_default('models'))})",
     )
-    p.add_argument("--tables", default="1,2,3,4", help="which paper tables (1,2,3,4)")
+    p.add_argument("--tables", default=tables, help=f"which paper tables ({tables})")
     p.add_argument(
         "--table",
         default=None,
@@ -237,77 +274,83 @@ def build_parser() -> argparse.ArgumentParser:
         help="a study instead of the paper tables: expected metrics with intervals, the "
         "learning curve over futures, or context factors and strength",
     )
-    p.add_argument(
+
+
+def _add_study_arguments(g: argparse._ArgumentGroup) -> None:
+    """The setting and scoring of the studies (``--table``)."""
+    futures, pairs = _study_default("futures"), _study_default("pairs")
+    relations, expected = _study_default("edge_relations"), _study_default("expected")
+    g.add_argument(
         "--futures",
         type=int,
-        default=BEST_FUTURES,
-        help=f"studies: futures K per training reference pair ({BEST_FUTURES})",
+        default=futures,
+        help=f"futures K per training reference pair ({futures})",
     )
-    p.add_argument(
+    g.add_argument(
         "--futures-list",
         default=None,
         help=f"futures study: the K values ({','.join(map(str, FUTURES_KS))}; quick "
         f"{','.join(map(str, QUICK_KS))})",
     )
-    p.add_argument(
+    g.add_argument(
         "--strengths",
         default=None,
         help=f"context study: context strengths ({','.join(f'{s:g}' for s in STRENGTHS)}; quick "
         f"{','.join(f'{s:g}' for s in QUICK_STRENGTHS)})",
     )
-    p.add_argument("--pairs", default=BEST_PAIRS, choices=PAIR_SETS, help=f"studies ({BEST_PAIRS})")
-    p.add_argument(
-        "--edge-relations",
-        default=BEST_EDGE_RELATIONS,
-        choices=EDGE_RELATIONS,
-        help=f"studies ({BEST_EDGE_RELATIONS})",
+    g.add_argument("--pairs", default=pairs, choices=PAIR_SETS, help=f"training pairs ({pairs})")
+    g.add_argument(
+        "--edge-relations", default=relations, choices=EDGE_RELATIONS, help=f"({relations})"
     )
-    p.add_argument(
+    g.add_argument(
         "--draws",
         type=int,
         default=None,
-        help=f"studies: outcome draws of the expected metrics ({ExpectedConfig.draws}; quick "
-        f"{QUICK_DRAWS})",
+        help=f"outcome draws of the expected metrics ({expected.draws}; quick {QUICK_DRAWS})",
     )
-    p.add_argument(
+    g.add_argument(
         "--bootstrap",
         type=int,
         default=None,
-        help=f"studies: scene-bootstrap replicates ({ExpectedConfig.bootstrap}; quick "
-        f"{QUICK_BOOTSTRAP})",
+        help=f"scene-bootstrap replicates ({expected.bootstrap}; quick {QUICK_BOOTSTRAP})",
     )
-    p.add_argument("--journal", type=Path, default=None, help="studies: journal folder (resume)")
-    p.add_argument(
-        "--epochs",
-        type=int,
-        default=None,
-        help=f"max epochs ({_DEFAULTS.epochs}; quick {QUICK_EPOCHS})",
+    g.add_argument("--journal", type=Path, default=None, help="journal folder (resume)")
+
+
+def _add_budget_arguments(g: argparse._ArgumentGroup) -> None:
+    """Epochs, patience and training pairs (``None``: the ``--quick`` or full default)."""
+    epochs, patience = _plan_default("epochs"), _plan_default("patience")
+    g.add_argument(
+        "--epochs", type=int, default=None, help=f"max epochs ({epochs}; quick {QUICK_EPOCHS})"
     )
-    p.add_argument(
-        "--patience", type=int, default=None, help=f"({_DEFAULTS.patience}; quick {QUICK_PATIENCE})"
+    g.add_argument(
+        "--patience", type=int, default=None, help=f"({patience}; quick {QUICK_PATIENCE})"
     )
-    p.add_argument(
+    g.add_argument(
         "--max-train-pairs",
         type=int,
         default=None,
         help=f"keep the first N training pairs (all; quick {QUICK_TRAIN_PAIRS})",
     )
-    p.add_argument(
+
+
+def _add_execution_arguments(g: argparse._ArgumentGroup) -> None:
+    """Threads, executor and output chatter."""
+    g.add_argument(
         "--threads",
         type=int,
         default=1,
         help="torch threads per run (1: bit-identical runs, and as fast here for these small graphs)",
     )
-    p.add_argument(
+    g.add_argument(
         "--workers",
         type=int,
         default=None,
         help="runs at a time with --executor ray (default: every CPU); local runs one at a time",
     )
-    add_executor_arguments(p)
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--quiet", action="store_true", help="no per-run lines")
-    return p
+    add_executor_arguments(g)
+    g.add_argument("--no-progress", action="store_true", help="no progress bar")
+    g.add_argument("--quiet", action="store_true", help="no per-run lines")
 
 
 def run_study(args: argparse.Namespace) -> int:

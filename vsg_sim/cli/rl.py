@@ -18,9 +18,39 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from vsg_sim.cli.common import run_command
+from vsg_sim.cli.common import add_field_flags, field_values, run_command
 from vsg_sim.data.fileio import atomic_write_text, check_writable_dir
+
+if TYPE_CHECKING:
+    from vsg_sim.rl.evaluation import EvalConfig
+    from vsg_sim.rl.training import PPOConfig
+
+#: PPOConfig fields with a generated ``--field-name`` flag (the learning hyper-parameters).
+PPO_FIELD_FLAGS: tuple[str, ...] = (
+    "max_objects",
+    "n_steps",
+    "batch_size",
+    "n_epochs",
+    "learning_rate",
+    "gamma",
+    "gae_lambda",
+    "ent_coef",
+    "clip_range",
+    "hidden",
+    "reward_scale",
+)
+_PPO_HELP = {
+    "max_objects": "the env's padded object count",
+    "hidden": "width of the object-set network",
+    "reward_scale": "rewards are multiplied by this for learning",
+}
+#: EvalConfig fields with a generated ``--field-name`` flag.
+EVAL_FIELD_FLAGS: tuple[str, ...] = ("max_tries",)
+#: Fields of PPOConfig / EvalConfig that no flag sets, and why (none: every field has one;
+#: ``tests/cli/test_flags_match_configs.py`` checks it).
+FIELDS_WITHOUT_FLAGS: dict[str, dict[str, str]] = {"train": {}, "evaluate": {}}
 
 
 def _ints(text: str) -> tuple[int, ...]:
@@ -33,7 +63,7 @@ def _ints(text: str) -> tuple[int, ...]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from vsg_sim.rl.evaluation import DEFAULT_PLANNERS, EvalConfig
+    from vsg_sim.rl.evaluation import EvalConfig
     from vsg_sim.rl.training import PPOConfig
 
     train_d, eval_d = PPOConfig(), EvalConfig()
@@ -51,32 +81,41 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument(
         "--n-values", type=_ints, default=train_d.n_values, help="changes per episode, e.g. 1,2,3,5"
     )
-    tr.add_argument("--dataset", default=None, help="a 3RScan-format folder (default: synthetic)")
+    tr.add_argument(
+        "--dataset", default=train_d.dataset, help="a 3RScan-format folder (default: synthetic)"
+    )
     tr.add_argument(
         "--variability",
         default=train_d.variability,
         help="'default' (shipped DeltaVSG), a checkpoint, or 'none'",
     )
     tr.add_argument("--no-progress", action="store_true")
+    hyper = tr.add_argument_group(
+        "learning", "PPOConfig fields; PPO's own in sb3's names and per env"
+    )
+    add_field_flags(hyper, PPOConfig, PPO_FIELD_FLAGS, _PPO_HELP)
     ev = sub.add_parser("evaluate", help="compare the policy with other planners")
-    ev.add_argument("--policy", default=None, help="a policy.pt (default: the shipped one)")
+    ev.add_argument(
+        "--policy", default=eval_d.policy, help="a policy.pt (default: the shipped one)"
+    )
     ev.add_argument("--episodes", type=int, default=eval_d.episodes)
     ev.add_argument("--seed", type=int, default=eval_d.seed)
     ev.add_argument("--n", type=int, default=eval_d.n)
     ev.add_argument("--split", default=eval_d.split)
-    ev.add_argument("--dataset", default=None)
-    ev.add_argument("--planners", default=",".join(DEFAULT_PLANNERS))
+    ev.add_argument("--dataset", default=eval_d.dataset)
+    ev.add_argument("--planners", default=",".join(eval_d.planners))
+    add_field_flags(ev, EvalConfig, EVAL_FIELD_FLAGS, {"max_tries": "seeds tried before giving up"})
     ev.add_argument("--out", type=Path, default=None, help="write evaluation.json and .md here")
     ev.add_argument("--no-progress", action="store_true")
     return parser
 
 
-def _train(args: argparse.Namespace) -> int:
-    from vsg_sim.rl.training import PPOConfig, train_ppo
+def ppo_config_from_args(args: argparse.Namespace) -> PPOConfig:
+    """The :class:`~vsg_sim.rl.training.PPOConfig` of ``train``'s flags."""
+    from vsg_sim.rl.training import PPOConfig
 
-    check_writable_dir(args.out)
     variability = None if str(args.variability).lower() == "none" else args.variability
-    config = PPOConfig(
+    return PPOConfig(
         timesteps=args.timesteps,
         seed=args.seed,
         n_envs=args.n_envs,
@@ -85,7 +124,31 @@ def _train(args: argparse.Namespace) -> int:
         n_values=tuple(args.n_values),
         dataset=args.dataset,
         variability=variability,
+        **field_values(args, PPO_FIELD_FLAGS),
     )
+
+
+def eval_config_from_args(args: argparse.Namespace) -> EvalConfig:
+    """The :class:`~vsg_sim.rl.evaluation.EvalConfig` of ``evaluate``'s flags."""
+    from vsg_sim.rl.evaluation import EvalConfig
+
+    return EvalConfig(
+        episodes=args.episodes,
+        seed=args.seed,
+        n=args.n,
+        split=args.split,
+        planners=tuple(p.strip() for p in args.planners.split(",") if p.strip()),
+        policy=args.policy,
+        dataset=args.dataset,
+        **field_values(args, EVAL_FIELD_FLAGS),
+    )
+
+
+def _train(args: argparse.Namespace) -> int:
+    from vsg_sim.rl.training import train_ppo
+
+    check_writable_dir(args.out)
+    config = ppo_config_from_args(args)
     result = train_ppo(config, args.out, progress=not args.no_progress)
     print(
         f"trained {result.timesteps} steps ({result.episodes} episodes) in {result.wall_s:.0f} s; "
@@ -96,19 +159,11 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from vsg_sim.rl.evaluation import EvalConfig, evaluate_policies, format_policy_comparison
+    from vsg_sim.rl.evaluation import evaluate_policies, format_policy_comparison
 
     if args.out is not None:
         check_writable_dir(args.out)
-    config = EvalConfig(
-        episodes=args.episodes,
-        seed=args.seed,
-        n=args.n,
-        split=args.split,
-        planners=tuple(p.strip() for p in args.planners.split(",") if p.strip()),
-        policy=args.policy,
-        dataset=args.dataset,
-    )
+    config = eval_config_from_args(args)
     result = evaluate_policies(config, progress=not args.no_progress)
     table = format_policy_comparison(result)
     print(

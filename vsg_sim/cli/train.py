@@ -43,6 +43,13 @@ from vsg_sim.learning.training import (
 _T = TrainConfig()
 _E = EmbeddingConfig()
 _L = LabelConfig()
+#: Fields of :class:`TrainConfig` (``embedding.*``, ``labels.*`` for the nested configs) that
+#: no flag sets, and why (none: every field has one; ``tests/cli/test_flags_match_configs.py``).
+FIELDS_WITHOUT_FLAGS: dict[str, str] = {}
+
+
+def _on(flag: bool) -> str:
+    return "on" if flag else "off"
 
 
 def _parse_value(text: str) -> Any:
@@ -64,6 +71,14 @@ def _model_kwargs(items: Sequence[str]) -> dict[str, Any]:
 
 def add_config_arguments(p: argparse.ArgumentParser) -> None:
     """The flags of :class:`TrainConfig` and its embedding / label configs (shared by CLIs)."""
+    _add_training_arguments(p)
+    _add_embedding_arguments(p)
+    p.add_argument("--epsilon", type=float, default=_L.epsilon, help="position epsilon, metres")
+    p.add_argument("--position-rule", default=_L.position_rule, choices=POSITION_RULES)
+
+
+def _add_training_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags of :class:`TrainConfig`'s own fields."""
     p.add_argument("--model", default=_T.model, choices=model_names(), help=f"({_T.model})")
     p.add_argument(
         "--model-arg",
@@ -80,6 +95,13 @@ def add_config_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pos-weight", default=_T.pos_weight, choices=POS_WEIGHTS)
     p.add_argument("--sampling", default=_T.sampling, choices=SAMPLINGS)
     p.add_argument("--patience", type=int, default=_T.patience, help=f"({_T.patience})")
+    p.add_argument(
+        "--validation-fraction",
+        type=float,
+        default=_T.validation_fraction,
+        help="share of the training scenes held out if the data has no validation split "
+        f"({_T.validation_fraction})",
+    )
     p.add_argument(
         "--calibration",
         default=_T.calibration,
@@ -106,6 +128,10 @@ def add_config_arguments(p: argparse.ArgumentParser) -> None:
         choices=PAIR_SETS,
         help=f"training pairs: all ordered scan pairs, or reference -> rescan only ({_T.pairs})",
     )
+
+
+def _add_embedding_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags of :class:`EmbeddingConfig` (``--tau`` and ``--tau-percentile`` exclusive)."""
     p.add_argument("--level", default=_E.level, choices=GROUP_LEVELS, help="class taxonomy level")
     p.add_argument("--encoding", default=_E.encoding, choices=NODE_ENCODINGS)
     p.add_argument("--dim", type=int, default=_E.dim, help=f"PCA dimensions ({_E.dim})")
@@ -118,15 +144,24 @@ def add_config_arguments(p: argparse.ArgumentParser) -> None:
         help=f"tau as a percentile of training pair distances (default {_E.tau_percentile})",
     )
     p.add_argument("--edge-frame", default=_E.edge_frame, choices=EDGE_FRAMES)
-    p.add_argument("--node-geometry", action="store_true", help="append 4 layout values to x")
+    p.add_argument(
+        "--attributes",
+        action=argparse.BooleanOptionalAction,
+        default=_E.use_attributes,
+        help=f"append the attribute multi-hot to the class one-hot ({_on(_E.use_attributes)})",
+    )
+    p.add_argument(
+        "--node-geometry",
+        action=argparse.BooleanOptionalAction,
+        default=_E.node_geometry,
+        help=f"append 4 layout values to x ({_on(_E.node_geometry)})",
+    )
     p.add_argument(
         "--edge-relations",
         default=_E.edge_relations,
         choices=EDGE_RELATIONS,
         help=f"predicates on an edge: the sender's only, or both directions ({_E.edge_relations})",
     )
-    p.add_argument("--epsilon", type=float, default=_L.epsilon, help="position epsilon, metres")
-    p.add_argument("--position-rule", default=_L.position_rule, choices=POSITION_RULES)
 
 
 def config_from_args(args: argparse.Namespace) -> TrainConfig:
@@ -140,6 +175,7 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         tau_m=tau_m,
         tau_percentile=tau_p,
         edge_frame=args.edge_frame,
+        use_attributes=args.attributes,
         node_geometry=args.node_geometry,
         edge_relations=args.edge_relations,
     )
@@ -156,6 +192,7 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         pos_weight=args.pos_weight,
         sampling=args.sampling,
         patience=args.patience,
+        validation_fraction=args.validation_fraction,
         seed=args.seed,
         calibration=args.calibration,
         futures=args.futures,
