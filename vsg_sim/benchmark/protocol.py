@@ -7,8 +7,8 @@ is the physically consistent one: every change counts, tours are planned on the 
 distances of the prior map and charged with the metres the MuJoCo base drove, and the sensor
 inspects the chosen object from its viewpoint (range and line of sight).
 
-``paper`` is the published active-change-detection protocol (``src/scripts/task_sim.py`` of
-the DeltaVSG code, as ``../shared/reference/deltavsg_reference.md`` reads it). It KEEPS:
+``paper`` is the published active-change-detection protocol: the active change detection
+script of the published DeltaVSG code (``src/scripts/task_sim.py``), read line by line. It KEEPS:
 
 * only state and position changes count (removals never do);
 * tours are planned on 2-D Euclidean distances between the prior map's object centroids;
@@ -18,7 +18,7 @@ the DeltaVSG code, as ``../shared/reference/deltavsg_reference.md`` reads it). I
 * visiting an object reveals its labels: no range, no line of sight, no viewpoint; a pair
   qualifies for n by its labelled changes, not by those a sensor could see.
 
-It does NOT keep (defects of the published code, see the reference): the sum of the three
+It does NOT keep (defects of that published script): the sum of the three
 sigmoids as ranking (VSG-Planner ranks by the combined probability), ``n + 4`` instead of the
 paper's ``n + 3``, closed unseeded simulated-annealing tours from object 0 (open paths from the
 robot's start, the project's deterministic TSP), structural objects as targets, the wrong

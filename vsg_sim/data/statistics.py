@@ -1,7 +1,7 @@
 """Change statistics of a data set: counts, rates overall, per class and per split.
 
 Rates are over reference -> rescan object pairs (every object of the reference scan against
-each of its rescans), the unit of ``real_3rscan_change_statistics.json``:
+each of its rescans), the unit of the real 3RScan change statistics the generator matches:
 
 * ``moved``: position label (see :mod:`vsg_sim.data.labels`) among all reference objects;
 * ``removed``: instance label among all reference objects;

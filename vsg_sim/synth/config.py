@@ -1,9 +1,10 @@
 """Configuration of the synthetic generator and the real 3RScan figures it is calibrated to.
 
 :class:`SynthConfig` holds everything that determines a data set besides the generator version
-(:data:`GENERATOR_VERSION`); the ``REAL_*`` constants are the figures of
-``reference/real_3rscan_change_statistics.json`` (rescans per reference, splits, change rates,
-per-class rates of the 47 validation scenes).
+(:data:`GENERATOR_VERSION`); the ``REAL_*`` constants are change statistics of the real 3RScan
+data set, computed for this project from the public ``3RScan.json`` metadata (478 references,
+1004 rescans) and the 3DSSG labels of the 47 validation references: rescans per reference,
+splits, change rates, per-class rates of the 47 validation scenes.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ GENERATOR_VERSION = 1
 GROUND_TRUTH_FILE = "synthetic_ground_truth.json"
 CONFIG_FILE = "synthetic_config.json"
 
-#: Real 3RScan figures (reference/real_3rscan_change_statistics.json): rescans per reference.
+#: Real 3RScan figures (module docstring): rescans per reference.
 REAL_RESCAN_HISTOGRAM: tuple[tuple[int, int], ...] = (
     (1, 194), (2, 160), (3, 68), (4, 31), (5, 8), (6, 7), (7, 7), (9, 1), (11, 2),
 )  # fmt: skip
