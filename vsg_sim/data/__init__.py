@@ -42,7 +42,12 @@ from vsg_sim.data.scene import (
     Scene,
     Split,
 )
-from vsg_sim.data.statistics import dataset_statistics, format_statistics
+from vsg_sim.data.statistics import (
+    class_change_counts,
+    dataset_statistics,
+    format_statistics,
+    smoothed_class_rates,
+)
 from vsg_sim.data.subset import SubsetGraph, read_3dssg_subset
 from vsg_sim.data.taxonomy import (
     Taxonomy,
@@ -81,6 +86,7 @@ __all__ = [
     "atomic_write_bytes",
     "atomic_write_json",
     "atomic_write_text",
+    "class_change_counts",
     "dataset_statistics",
     "default_taxonomy",
     "format_statistics",
@@ -90,5 +96,6 @@ __all__ = [
     "read_3dssg_taxonomy",
     "read_scenes_index",
     "scene_pairs",
+    "smoothed_class_rates",
     "write_dataset",
 ]
