@@ -12,14 +12,14 @@ use it.
 from __future__ import annotations
 
 import difflib
-from collections.abc import Collection
+from collections.abc import Iterable
 
 __all__ = ["suggest"]
 
 
 def suggest(
     name: str,
-    known: Collection[str],
+    known: Iterable[str],
     what: str,
     *,
     cutoff: float = 0.6,
@@ -29,7 +29,8 @@ def suggest(
 
     Args:
         name: the name that was not found.
-        known: the valid names (their order is the order ``list_known`` prints).
+        known: the valid names, any iterable (a registry dict gives its keys); their order is
+            the order ``list_known`` prints.
         what: what a name is, singular ("planner", "class label"); the message adds an "s".
         cutoff: :func:`difflib.get_close_matches` similarity cutoff in [0, 1].
         list_known: end with every known name (``Known planners: a, b``) instead of their count
