@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import io
 import json
-import resource
 import statistics
 import sys
 import tempfile
@@ -42,14 +41,11 @@ from vsg_sim.learning.metrics import report
 from vsg_sim.learning.models import get_model
 from vsg_sim.learning.prediction import Predictor
 from vsg_sim.learning.training import TrainConfig, train
+from vsg_sim.runtime import peak_rss_mb
 from vsg_sim.synth import resolve_data_root
 
 LATENCY_CALLS = 200
 WARMUP_CALLS = 20
-
-
-def peak_rss_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -48,8 +48,8 @@ from typing import Any
 import numpy as np
 
 from vsg_sim.benchmark import QUICK_N, QUICK_PAIRS, BenchmarkConfig, run_benchmark
-from vsg_sim.runtime.journal import read_journal
 from vsg_sim.runtime import ExecutorConfig
+from vsg_sim.runtime.journal import read_journal
 
 WORKERS = (1, 2)
 PROJECT_TO = (1, 2, 4, 8, 16, 32, 64)

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import resource
 import sys
 import tempfile
 import time
@@ -24,10 +23,7 @@ from pathlib import Path
 from vsg_sim import synth
 from vsg_sim.data import load_dataset, write_dataset
 from vsg_sim.data.taxonomy import default_taxonomy
-
-
-def _peak_rss_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
+from vsg_sim.runtime import peak_rss_mb
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -50,7 +46,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         }  # fmt: skip
         write_dataset(dataset, root, tax, sidecars=sidecars, overwrite=args.out is not None)
         t2 = time.perf_counter()
-        rss_generate = _peak_rss_mb()
+        rss_generate = peak_rss_mb()
         del dataset
         t3 = time.perf_counter()
         loaded = load_dataset(root, tax)
@@ -69,7 +65,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "generate_and_write_s": round(t2 - t0, 2),
         "load_s": round(t4 - t3, 2),
         "peak_rss_after_generate_mb": round(rss_generate, 1),
-        "peak_rss_mb": round(_peak_rss_mb(), 1),
+        "peak_rss_mb": round(peak_rss_mb(), 1),
         "dataset_mb": round(size_mb, 1),
         "report": headline,
     }

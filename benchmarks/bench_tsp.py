@@ -24,7 +24,6 @@ coverage is already nearly optimal), plus the paired difference ours - vsg.
 from __future__ import annotations
 
 import argparse
-import resource
 import sys
 import time
 from collections.abc import Callable
@@ -36,10 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from vsg_sim.planners import TspConfig, make_planner, simulate_on_matrix, solve_open_path
 from vsg_sim.planners.synthetic import random_problem
-
-
-def peak_rss_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+from vsg_sim.runtime import peak_rss_mb
 
 
 def _instance(rng: np.random.Generator, k: int) -> np.ndarray:
@@ -206,9 +202,7 @@ def bench_planners(trials: int, n_objects: int, seed: int, noises: tuple[float, 
                     kw["tsp_config"] = heur if n_objects > 12 else cfg
                 planner = make_planner(name, **kw)
                 t0 = time.perf_counter()
-                res = simulate_on_matrix(
-                    planner, ep.problem, ep.changed, true_probs=ep.true_probs
-                )
+                res = simulate_on_matrix(planner, ep.problem, ep.changed, true_probs=ep.true_probs)
                 secs[name] += time.perf_counter() - t0
                 dist[name].append(res.distance)
         d = {k: np.asarray(v) for k, v in dist.items()}

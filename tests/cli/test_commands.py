@@ -35,7 +35,7 @@ TINY_RUNS: dict[str, tuple[str, ...]] = {
     "train": ("tests.learning.test_evaluation::test_train_cli_writes_checkpoint_and_side_files",),
     "evaluate": ("tests.learning.test_evaluation::test_evaluate_cli_json",),
     "predict": ("tests.learning.test_evaluation::test_predict_cli_and_latency",),
-    "experiments": ("tests.learning.test_studies::test_expected_table",),
+    "experiments": ("tests.learning.test_studies::test_expected_table_and_its_resume",),
     "benchmark": ("tests.benchmark.test_resume::test_kill_9_leaves_no_process_and_resume_matches",),
     "review": ("tests.benchmark.test_runner::test_recording_and_review",),
     "rl train": ("tests.rl.test_training::test_train_then_evaluate_smoke",),

@@ -97,6 +97,7 @@ BENCHMARK_REACH: Reach = {
     "seed": (["--seed", "4"], 4),
     "workers": (["--workers", "2"], 2),
     "checkpoint": (["--checkpoint", "c.pt"], Path("c.pt")),
+    "policy": (["--policy", "p.pt"], Path("p.pt")),
     "max_pairs": (["--max-pairs", "5"], 5),
     "record_pairs": (["--record-pairs", "0"], 0),
     "out": (["--out", "elsewhere"], Path("elsewhere")),
@@ -168,7 +169,6 @@ STUDY_REACH: Reach = {
     "expected.draws": (["--draws", "10"], 10),
     "expected.bootstrap": (["--bootstrap", "20"], 20),
     "quick": (["--quick"], True),
-    "journal": (["--journal", "j"], Path("j")),
 }
 
 COMMANDS = [

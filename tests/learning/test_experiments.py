@@ -145,3 +145,39 @@ def test_quick_plan() -> None:
     assert plan.epochs == experiments.QUICK_EPOCHS
     assert set(plan.skipped) == set(experiments.QUICK_SKIP)
     assert set(plan.models) | set(plan.skipped) == set(experiments.TABLE1_MODELS)
+
+
+def test_an_interrupted_run_resumes_to_the_same_tables(
+    quick_run: Path, synthetic_root: Path, tmp_path: Path
+) -> None:
+    """The paper's tables on the runtime: a run with part of its journal refuses to start
+    over, ``--resume`` trains only the missing runs and writes the same tables as one set."""
+    from vsg_sim.runtime import verify_outputs
+    from vsg_sim.runtime.journal import read_journal
+
+    committed = read_journal(quick_run / "experiments.journal.jsonl", "experiments")
+    assert len(committed.records) == len(committed.tasks) > 1
+    live = tmp_path / "out" / ".experiments-run"
+    live.mkdir(parents=True)
+    lines = (quick_run / "experiments.journal.jsonl").read_bytes().splitlines(keepends=True)
+    (live / "experiments.journal.jsonl").write_bytes(b"".join(lines[:2]) + lines[2][:30])
+    args = ["--data", str(synthetic_root), "--out", str(tmp_path / "out"), "--seeds", "0"]
+    args += ["--epochs", "1", "--patience", "1", "--models", "mlp,class_prior"]
+    args += ["--no-progress", "--quiet"]
+    assert experiments.main(args) == 2  # would mix two runs
+    assert experiments.main([*args, "--seeds", "1", "--resume"]) == 2  # other options
+    assert experiments.main([*args, "--resume"]) == 0
+    got = json.loads((tmp_path / "out" / "results.json").read_text())
+    want = json.loads((quick_run / "results.json").read_text())
+    assert got["runs_resumed"] == 1 and want["runs_resumed"] == 0
+    assert _strip_seconds(got["tables"]) == _strip_seconds(want["tables"])
+    verify_outputs(tmp_path / "out", "experiments")
+    assert not live.exists()
+
+
+def _strip_seconds(obj):  # type: ignore[no-untyped-def]
+    if isinstance(obj, dict):
+        return {k: _strip_seconds(v) for k, v in obj.items() if k != "seconds"}
+    if isinstance(obj, list):
+        return [_strip_seconds(v) for v in obj]
+    return obj

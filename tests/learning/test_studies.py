@@ -8,20 +8,29 @@ from pathlib import Path
 import pytest
 
 from vsg_sim.cli import experiments
+from vsg_sim.runtime import verify_outputs
+from vsg_sim.runtime.journal import read_journal
 
 PNG = b"\x89PNG\r\n\x1a\n"
 FAST = ["--seeds", "0", "--epochs", "1", "--patience", "1", "--draws", "100", "--bootstrap", "20"]
 FAST += ["--futures", "2", "--no-progress", "--quiet"]
 
 
+def _figures(rows: dict) -> dict:
+    """The rows without what a rerun changes (its seconds and memory)."""
+    return {
+        name: {k: v for k, v in row.items() if k not in ("seconds", "peak_rss_mb")}
+        for name, row in rows.items()
+    }
+
+
 def _run(root: Path, out: Path, *extra: str) -> None:
     assert experiments.main(["--data", str(root), "--out", str(out), *FAST, *extra]) == 0
 
 
-def test_expected_table(synthetic_root: Path, tmp_path: Path) -> None:
-    journal = tmp_path / "journal"
-    _run(synthetic_root, tmp_path / "a", "--table", "expected", "--models", "mlp,class_prior",
-         "--journal", str(journal))  # fmt: skip
+def test_expected_table_and_its_resume(synthetic_root: Path, tmp_path: Path) -> None:
+    models = ("--table", "expected", "--models", "mlp,class_prior")
+    _run(synthetic_root, tmp_path / "a", *models)
     res = json.loads((tmp_path / "a" / "expected.json").read_text())
     assert set(res["rows"]) == {
         "mlp", "class_prior", "ideal_class_prior", "activity_blind_oracle", "bayes_oracle"
@@ -33,12 +42,23 @@ def test_expected_table(synthetic_root: Path, tmp_path: Path) -> None:
         assert prior["auroc_within_class"]["mean"] in (None, 0.5)
     assert (tmp_path / "a" / "expected.png").read_bytes()[:8] == PNG
     assert "| mlp - class_prior |" in (tmp_path / "a" / "expected.md").read_text()
-    assert len(list(journal.glob("*.npz"))) == 2
-    # a rerun reads the journal and gives the same numbers
-    _run(synthetic_root, tmp_path / "b", "--table", "expected", "--models", "mlp,class_prior",
-         "--journal", str(journal))  # fmt: skip
+    manifest = verify_outputs(tmp_path / "a", "study-expected")
+    assert {"expected.json", "expected.md", "expected.png"} <= set(manifest["files"])
+    journal = read_journal(tmp_path / "a" / "study-expected.journal.jsonl", "study-expected")
+    assert len(journal.records) == 2
+    # an interrupted study (one of its two runs journalled) resumes with the same numbers
+    live = tmp_path / "b" / ".study-expected-run"
+    live.mkdir(parents=True)
+    lines = (tmp_path / "a" / "study-expected.journal.jsonl").read_bytes().splitlines(True)
+    (live / "study-expected.journal.jsonl").write_bytes(b"".join(lines[:2]))
+    # without --resume a new run refuses to mix with the interrupted one (exit 2, one line)
+    assert experiments.main(["--data", str(synthetic_root), "--out", str(tmp_path / "b"),
+                             *FAST, *models]) == 2  # fmt: skip
+    _run(synthetic_root, tmp_path / "b", *models, "--resume")
     again = json.loads((tmp_path / "b" / "expected.json").read_text())
-    assert again["rows"] == res["rows"]
+    assert _figures(again["rows"]) == _figures(res["rows"]) and not live.exists()
+    resumed = read_journal(tmp_path / "b" / "study-expected.journal.jsonl", "study-expected")
+    assert resumed.header["run_id"] == journal.header["run_id"]
 
 
 def test_futures_and_context_tables(

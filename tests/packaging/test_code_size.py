@@ -19,14 +19,8 @@ MAX_FUNCTION_LINES = 80
 MAX_MODULE_LINES = 600
 #: The folders scanned, relative to the repository root.
 SOURCE_FOLDERS = ("vsg_sim", "envs", "planners")
-#: Functions still over the limit, in the part of issue 19 the lead is reworking. The lead
-#: removes each entry as its function is split; nothing is to be added here.
-ALLOWED_LONG_FUNCTIONS = frozenset(
-    {
-        ("vsg_sim/cli/experiments.py", "build_parser"),
-        ("vsg_sim/learning/experiments/paper.py", "run_experiments"),
-    }
-)
+#: Functions allowed over the limit (none: split a long function by meaning instead).
+ALLOWED_LONG_FUNCTIONS: frozenset[tuple[str, str]] = frozenset()
 
 
 def source_files() -> list[Path]:

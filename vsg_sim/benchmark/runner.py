@@ -162,7 +162,7 @@ def config_fingerprint(config: BenchmarkConfig, root: str) -> tuple[str, dict[st
         options["checkpoint"] = str(checkpoint)
         options["checkpoint_sha256"] = file_digest(checkpoint)
     if config.needs(Need.POLICY):
-        from vsg_sim.rl.planner import DEFAULT_POLICY
+        from vsg_sim.data.assets import DEFAULT_POLICY
 
         options["policy_sha256"] = file_digest(config.policy or DEFAULT_POLICY)
     return fingerprint(options)

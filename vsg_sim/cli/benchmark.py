@@ -107,6 +107,12 @@ def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
         help="DeltaVSG checkpoint (default: shipped)",
     )
     parser.add_argument(
+        "--policy",
+        type=Path,
+        default=_default("policy"),
+        help="learned policy of planners that need one, e.g. ppo (default: shipped)",
+    )
+    parser.add_argument(
         "--max-pairs",
         type=int,
         default=_default("max_pairs"),
@@ -199,6 +205,7 @@ def config_from_args(args: argparse.Namespace) -> BenchmarkConfig:
         seed=args.seed,
         workers=_default("workers") if args.workers is None else args.workers,
         checkpoint=args.checkpoint,
+        policy=args.policy,
         max_pairs=args.max_pairs,
         record_pairs=args.record_pairs,
         out=args.out,

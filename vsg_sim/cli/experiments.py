@@ -13,8 +13,10 @@ What each table holds and how it is scored: :mod:`vsg_sim.learning.experiments` 
 ``expected_study``, ``futures_study``, ``context_study``). ``--quick`` (the < 10 minute budget
 on 2 CPU cores) runs one seed, few epochs and (paper tables) a seeded subset of the training
 pairs, (studies) fewer models, K values and strengths; explicit flags override each of these.
-``--journal DIR`` records every study run as it finishes and reuses it on a rerun. Expected
-errors print one line and exit 2.
+Every run is journalled in ``--out`` as it finishes (the paper's tables and each study have
+their own journal and manifest, so they can share one folder): ``--resume`` continues an
+interrupted run with the same options, ``--restart`` discards it; the outputs appear as one
+set. Expected errors print one line and exit 2.
 """
 
 from __future__ import annotations
@@ -60,6 +62,7 @@ from vsg_sim.learning.experiments.futures_study import (
 )
 from vsg_sim.learning.experiments.studies import (
     StudyPlan,
+    StudyRun,
     load_study_data,
 )
 from vsg_sim.learning.models import model_class
@@ -193,7 +196,6 @@ def study_plan_from_args(args: argparse.Namespace) -> StudyPlan:
         edge_relations=args.edge_relations,
         expected=expected,
         quick=quick,
-        journal=Path(args.journal) if args.journal is not None else None,
     )
 
 
@@ -314,7 +316,6 @@ def _add_study_arguments(g: argparse._ArgumentGroup) -> None:
         default=None,
         help=f"scene-bootstrap replicates ({expected.bootstrap}; quick {QUICK_BOOTSTRAP})",
     )
-    g.add_argument("--journal", type=Path, default=None, help="journal folder (resume)")
 
 
 def _add_budget_arguments(g: argparse._ArgumentGroup) -> None:
@@ -349,6 +350,14 @@ def _add_execution_arguments(g: argparse._ArgumentGroup) -> None:
         help="runs at a time with --executor ray (default: every CPU); local runs one at a time",
     )
     add_executor_arguments(g)
+    g.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run journalled in --out (same options): only missing runs train",
+    )
+    g.add_argument(
+        "--restart", action="store_true", help="discard an interrupted run in --out, start over"
+    )
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
     g.add_argument("--quiet", action="store_true", help="no per-run lines")
 
@@ -359,7 +368,7 @@ def run_study(args: argparse.Namespace) -> int:
     from vsg_sim.synth import resolve_data_root
 
     if args.executor != "local":
-        # The studies share one in-memory data set and journal; they run in this process.
+        # The studies share one in-memory data set per data set root; they run in this process.
         raise ValueError(
             f"--table {args.table} runs locally; --executor {args.executor} is for Tables I-IV"
         )
@@ -391,13 +400,13 @@ def run_study(args: argparse.Namespace) -> int:
 
     data = load_study_data(root, load_dataset(root, taxonomy), taxonomy)
     log(f"data {root}: {len(data.dataset)} scenes, {len(data.keys)} test reference pairs")
-    progress = not args.no_progress
+    how = StudyRun(out, not args.no_progress, log, args.resume, args.restart)
     if args.table == "expected":
-        res = run_expected_study(data, plan, out, models, progress, log)
+        res = run_expected_study(data, plan, how, models)
     elif args.table == "futures":
-        res = run_futures_study(data, plan, out, ks, models, progress, log)
+        res = run_futures_study(data, plan, how, ks, models)
     else:
-        res = run_context_study(data, plan, out, strengths, models, progress, log)
+        res = run_context_study(data, plan, how, strengths, models)
     print(res["markdown"])
     print(f"wrote {out} in {time.perf_counter() - t0:.1f} s")
     return 0
@@ -439,6 +448,8 @@ def run(args: argparse.Namespace) -> int:
         log=log,
         executor=executor,
         threads=args.threads,
+        resume=args.resume,
+        restart=args.restart,
     )
     print(results["markdown"])
     print(f"wrote {out} in {time.perf_counter() - t0:.1f} s")

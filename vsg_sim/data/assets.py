@@ -71,6 +71,9 @@ def _package_dir() -> Path:
 
 #: The folder of the shipped assets (see the module docstring for how it is found).
 ASSETS_DIR: Path = locate_assets(_package_dir())
+#: The shipped learned policy (MaskablePPO, ``python -m vsg_sim.rl train``; card beside it):
+#: named here, below the parts that use it (the ``ppo`` planner, the benchmark's fingerprint).
+DEFAULT_POLICY: Path = ASSETS_DIR / "policies" / "ppo_default.pt"
 
 
 def asset_path(*parts: str) -> Path:

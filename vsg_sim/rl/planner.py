@@ -17,16 +17,13 @@ from typing import Any
 
 import numpy as np
 
-from vsg_sim.data.assets import ASSETS_DIR
+from vsg_sim.data.assets import DEFAULT_POLICY
 from vsg_sim.data.taxonomy import Taxonomy, default_taxonomy
 from vsg_sim.envs.observation import ClassTables, flat_feature_names, flat_object_features
 from vsg_sim.planners.base import Observation, Planner, PlanningProblem, RealisedChanges
 from vsg_sim.planners.needs import Need
 from vsg_sim.planners.tsp import TspConfig
 from vsg_sim.rl.training import POLICY_FORMAT
-
-#: The shipped policy (trained by ``python -m vsg_sim.rl train``, card beside it).
-DEFAULT_POLICY = ASSETS_DIR / "policies" / "ppo_default.pt"
 
 
 class PolicyError(ValueError):

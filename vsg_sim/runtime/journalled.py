@@ -134,7 +134,9 @@ def run_journalled(
     todo = [t for t in tasks if codec.key(t) not in state.records]
     resumed = frozenset(state.records)
     results = {k: codec.result_from_json(r.result) for k, r in state.records.items()}
-    bar = tqdm(total=len(tasks), initial=len(resumed), desc=folder.job, unit=unit, disable=not progress)
+    bar = tqdm(
+        total=len(tasks), initial=len(resumed), desc=folder.job, unit=unit, disable=not progress
+    )
     stream = executor.map(work, todo)
     try:
         for outcome in stream:

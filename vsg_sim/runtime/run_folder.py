@@ -54,6 +54,8 @@ def manifest_name(job: str = DEFAULT_JOB) -> str:
 def journal_name(job: str = DEFAULT_JOB) -> str:
     """The journal file of ``job`` (live in ``.JOB-run/``, committed beside the outputs)."""
     return JOURNAL if job == DEFAULT_JOB else f"{job}.{JOURNAL}"
+
+
 _REPLACES = "replaces.json"
 
 

@@ -126,7 +126,9 @@ def _dose_entry(
     """The expected metrics of every model and the reference rows at one context strength."""
     per_model: dict[str, list[Any]] = {}
     for c, r in zip(configs, runs, strict=True):
-        per_model.setdefault(c.model, []).append(expected_report(r.scores, data.rows, plan.expected))
+        per_model.setdefault(c.model, []).append(
+            expected_report(r.scores, data.rows, plan.expected)
+        )
     entry: dict[str, Any] = {
         "strength": float(strength),
         "data": str(data.root),
