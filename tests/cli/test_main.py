@@ -34,11 +34,15 @@ def test_dispatch_reaches_the_command(tiny_root: Path, capsys: pytest.CaptureFix
     assert "all valid" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("command", sorted(COMMANDS))
-def test_python_m_entry_points_keep_working(command: str) -> None:
-    """Every documented ``python -m vsg_sim.X`` answers ``--help`` (and so does the package)."""
+def test_python_m_entry_points_keep_working() -> None:
+    """``python -m vsg_sim.X`` in a process of its own (tests/cli/test_commands.py checks the
+    ``--help`` of every command in this process; one real entry point here is enough, each
+    costs seconds of imports)."""
+    for command in COMMANDS:
+        package = Path(__file__).resolve().parents[2] / "vsg_sim"
+        assert (package / f"{command}.py").is_file() or (package / command).is_dir(), command
     res = subprocess.run(
-        [sys.executable, "-m", f"vsg_sim.{command}", "--help"],
+        [sys.executable, "-m", "vsg_sim.benchmark", "--help"],
         capture_output=True,
         text=True,
         timeout=120,

@@ -27,6 +27,7 @@ from vsg_sim.benchmark.protocol import CHARGES, METRICS, PROTOCOLS, SENSINGS, Pr
 from vsg_sim.cli.common import field_default, run_command
 from vsg_sim.cli.executors import add_executor_arguments, executor_config_from_args
 from vsg_sim.data.scene import SPLITS
+from vsg_sim.planners import available_planners
 from vsg_sim.runtime import RunInterrupted
 
 #: Fields of :class:`BenchmarkConfig` that no flag sets, and why (none: every field has one).
@@ -84,7 +85,9 @@ def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--planners",
         default=",".join(_default("planners")),
-        help="comma-separated planner names (default: %(default)s)",
+        help="comma-separated planner names, of: "
+        + ", ".join(available_planners())
+        + " (default: %(default)s)",
     )
     n_text = format_n(_default("n_values"))
     parser.add_argument("--n", default=n_text, help=f"n values: '1-10', '1,3,5' ({n_text})")

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 
 from vsg_sim.cli.common import add_field_flags, field_values, run_command
 from vsg_sim.data.fileio import atomic_write_text, check_writable_dir
+from vsg_sim.planners import available_planners
 
 if TYPE_CHECKING:
     from vsg_sim.rl.evaluation import EvalConfig
@@ -103,7 +104,12 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--n", type=int, default=eval_d.n)
     ev.add_argument("--split", default=eval_d.split)
     ev.add_argument("--dataset", default=eval_d.dataset)
-    ev.add_argument("--planners", default=",".join(eval_d.planners))
+    ev.add_argument(
+        "--planners",
+        default=",".join(eval_d.planners),
+        help="comma-separated planner names (the first is the reference), of: "
+        + ", ".join(available_planners()),
+    )
     add_field_flags(ev, EvalConfig, EVAL_FIELD_FLAGS, {"max_tries": "seeds tried before giving up"})
     ev.add_argument("--out", type=Path, default=None, help="write evaluation.json and .md here")
     ev.add_argument("--no-progress", action="store_true")
