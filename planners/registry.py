@@ -83,7 +83,7 @@ def planner_class(name: str) -> type[Planner]:
         entry = PLANNERS[name]
     except (KeyError, TypeError):
         raise UnknownPlannerError(
-            f"{suggest(str(name), PLANNERS, 'planner')} Known planners: {', '.join(sorted(PLANNERS))}"
+            suggest(str(name), sorted(PLANNERS), "planner", cutoff=0.5, list_known=True)
         ) from None
     if isinstance(entry, str):
         module, _, attr = entry.partition(":")

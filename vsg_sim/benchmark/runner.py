@@ -198,10 +198,18 @@ def _run(
             else make_executor(executor, config.workers)
         )
         work = Work(WorkerSpec(config, root, rates, activity, loaded), open_context, run_pair)
+        phases["plan_s"] = 0.0  # a resume plans nothing: its pairs are in the journal
+
+        def plan() -> list[PairJob]:
+            t_plan = time.perf_counter()
+            jobs = _plan(loaded, config)
+            phases["plan_s"] = time.perf_counter() - t_plan
+            return jobs
+
         run = run_journalled(
             folder,
             work=work,
-            plan=lambda: _plan(loaded, config),
+            plan=plan,
             codec=PAIR_CODEC,
             config_hash=config_hash,
             options=options,
@@ -212,7 +220,7 @@ def _run(
             progress=progress,
             unit="pair",
         )
-        phases["pairs_s"] = time.perf_counter() - t_start - phases["inputs_s"]
+        phases["pairs_s"] = time.perf_counter() - t_start - phases["inputs_s"] - phases["plan_s"]
         doc = _document(config, root, run, ex, phases, t_start)
         results = [e for job in run.tasks for e in run.results[str(job.index)]]
         staging = folder.new_staging()
