@@ -44,14 +44,12 @@ def load(path: Path) -> dict[str, Any]:
 
 
 def differences(a: dict[str, Any], b: dict[str, Any], limit: int = 10) -> list[str]:
-    """Human-readable differences of two loaded documents (at most ``limit``)."""
+    """Human-readable differences of two loaded documents (at most ``limit``). An option that
+    only one of the two runs knows (added since) is not a difference: :func:`new_options`."""
     out: list[str] = []
-    if a["config"] != b["config"]:
-        keys = sorted(
-            k
-            for k in set(a["config"]) | set(b["config"])
-            if a["config"].get(k) != b["config"].get(k)
-        )
+    common = set(a["config"]) & set(b["config"])
+    keys = sorted(k for k in common if a["config"][k] != b["config"][k])
+    if keys:
         out.append(f"config differs in {keys}")
     if len(a["episodes"]) != len(b["episodes"]):
         out.append(f"{len(a['episodes'])} episodes against {len(b['episodes'])}")
@@ -65,16 +63,24 @@ def differences(a: dict[str, Any], b: dict[str, Any], limit: int = 10) -> list[s
     return out
 
 
+def new_options(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
+    """Options of the config that only one of the two runs has."""
+    return sorted(set(a["config"]) ^ set(b["config"]))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("before", type=Path, help="run folder or results.json")
     parser.add_argument("after", type=Path, help="run folder or results.json")
     args = parser.parse_args(argv)
-    diff = differences(load(args.before), load(args.after))
+    before, after = load(args.before), load(args.after)
+    diff = differences(before, after)
     if diff:
         print("DIFFERENT:\n  " + "\n  ".join(diff))
         return 1
-    print(f"identical: {args.before} and {args.after} give the same figures")
+    added = new_options(before, after)
+    note = f" (options only one of them has: {', '.join(added)})" if added else ""
+    print(f"identical: {args.before} and {args.after} give the same figures{note}")
     return 0
 
 

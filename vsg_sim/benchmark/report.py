@@ -212,7 +212,7 @@ def plot_distance_to_n(summary: dict[str, Any], config: BenchmarkConfig) -> byte
 
     from vsg_sim.planners import planner_class, planner_colour
 
-    fig, ax = plt.subplots(figsize=(7.5, 4.8), dpi=120)
+    fig, ax = plt.subplots(figsize=(10.5, 4.8), dpi=120)
     trials: dict[int, int] = {}
     for p in config.planners:
         rows = sorted(
@@ -243,7 +243,8 @@ def plot_distance_to_n(summary: dict[str, Any], config: BenchmarkConfig) -> byte
         fontsize=10,
     )
     ax.grid(alpha=0.3)
-    ax.legend(ncol=2, fontsize=9)
+    # beside the axes: the planners' labels are long, the curves must stay visible
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png")

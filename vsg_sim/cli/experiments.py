@@ -347,7 +347,7 @@ def _add_execution_arguments(g: argparse._ArgumentGroup) -> None:
         "--workers",
         type=int,
         default=None,
-        help="runs at a time with --executor ray (default: every CPU); local runs one at a time",
+        help="runs at a time: local processes (default 1) or Ray tasks (default: every CPU)",
     )
     add_executor_arguments(g)
     g.add_argument(
