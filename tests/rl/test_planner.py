@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,7 @@ import torch
 
 from vsg_sim.data.scene import Dataset, Scan
 from vsg_sim.envs.change_detection import VSGChangeDetectionEnv
+from vsg_sim.envs.inspection import planning_problem
 from vsg_sim.envs.observation import flat_feature_names
 from vsg_sim.planners import Observation, PlanningProblem
 from vsg_sim.planners.random_valid import RandomValidPlanner
@@ -27,19 +29,8 @@ def _variability(scan: Scan) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _problem(env: VSGChangeDetectionEnv, n: int) -> PlanningProblem:
-    ids = env.object_ids
-    prior = env.prior_scan.objects
-    rows = np.searchsorted(prior.instance_ids, ids)
-    return PlanningProblem(
-        instance_ids=ids,
-        class_ids=prior.class_ids[rows],
-        centroids=prior.centroids[rows],
-        structural=np.zeros(len(ids), dtype=bool),
-        distances=env.distance_matrix(),
-        n_changes=n,
-        change_probs=env.variability,
-        has_state=prior.has_state()[rows],
-    )
+    """The episode's problem as the benchmark builds it, with the env's predictions."""
+    return replace(planning_problem(env, env.distance_matrix(), n, 0), change_probs=env.variability)
 
 
 def _network(seed: int = 0) -> ObjectSetNetwork:
