@@ -137,7 +137,15 @@ def test_paired_bootstrap_is_seeded_and_excludes_zero_for_a_real_gain() -> None:
 
 
 @pytest.mark.parametrize(
-    "kwargs", [{"draws": 0}, {"bootstrap": -1}, {"min_both": 0.0}, {"seed": -2}, {"draws": 1.5}]
+    "kwargs",
+    [
+        {"draws": 0},
+        {"bootstrap": -1},
+        {"min_both": -0.1},
+        {"min_both": 1.5},
+        {"seed": -2},
+        {"draws": 1.5},
+    ],
 )
 def test_config_validation(kwargs: dict) -> None:
     with pytest.raises(ValueError, match="ExpectedConfig"):

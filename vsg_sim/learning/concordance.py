@@ -17,8 +17,17 @@ cumulative sum, O(R (N + G)).
 
 Within classes, pairs are only formed inside a class: the groups are sorted by (class, score)
 and the cumulative sums restart at every class. :func:`within_class_auroc` averages the class
-AUROCs over the classes that are included and have both outcomes in the row, weighted by the
-class's (weighted) number of entries.
+AUROCs :math:`U_c / (P_c Q_c)` over the classes that are included and have both outcomes in
+the row, weighted by the class's (weighted) number of entries :math:`P_c + Q_c`
+(``weighting="entries"``, the default) or by its number of comparable pairs :math:`P_c Q_c`
+(``weighting="pairs"``: then the average is :math:`\sum_c U_c / \sum_c P_c Q_c`, the share of
+all same-class (positive, negative) pairs ordered correctly). docs/learning.md discusses the
+choice.
+
+``diagonal`` (per row and class, :math:`D_c = \sum_{i \in c} w^+_i w^-_i`) removes the pairs of
+an entry with itself: a bootstrap copy of an entry that draws its own outcome would otherwise
+form tied (positive, negative) pairs with the other copies of the same entry, which the
+original set, with one outcome per entry, never has (:func:`self_pairs`).
 
 Scores closer than :data:`TIE_TOLERANCE` (chained along the sorted scores) are one tie: the
 float32 probabilities of a model differ in their last bit between batches (a class prior's
@@ -131,26 +140,63 @@ def concordance(
     )
 
 
-def pooled_auroc(u: FloatArray, p: FloatArray, q: FloatArray) -> FloatArray:
-    """(R,) AUROC of a pooled (one-class) :func:`concordance`; NaN where a row lacks an outcome."""
-    den = p[:, 0] * q[:, 0]
+#: Class weightings of :func:`within_class_auroc`.
+WEIGHTINGS: tuple[str, ...] = ("entries", "pairs")
+
+
+def self_pairs(index: RankIndex, pos: np.ndarray, neg: np.ndarray) -> FloatArray:
+    """(R, C) per row and class segment: ``sum_i pos_i neg_i``, the (positive, negative) pairs
+    that an entry forms with itself (copies of one entry with different outcomes)."""
+    pos = np.atleast_2d(np.asarray(pos, dtype=np.float64))
+    neg = np.atleast_2d(np.asarray(neg, dtype=np.float64))
+    if index.num_entries == 0:
+        return np.zeros((pos.shape[0], index.num_classes))
+    g = index.onehot.shape[1]
+    to_class = sp.csr_matrix(
+        (np.ones(g), (np.arange(g), index.group_class)), shape=(g, index.num_classes)
+    )
+    seg = sp.csr_matrix(index.onehot @ to_class)
+    return np.asarray((seg.T @ (pos * neg).T).T)
+
+
+def _ratio(u: FloatArray, den: FloatArray, ok: np.ndarray) -> FloatArray:
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(den > 0, u[:, 0] / np.where(den > 0, den, 1.0), np.nan)
+        return np.where(ok, u / np.where(ok, den, 1.0), 0.0)
+
+
+def pooled_auroc(
+    u: FloatArray, p: FloatArray, q: FloatArray, diagonal: FloatArray | None = None
+) -> FloatArray:
+    """(R,) AUROC of a pooled (one-class) :func:`concordance`; NaN where a row lacks an outcome
+    (``diagonal``: the self-pairs to leave out, module docstring)."""
+    d = np.zeros_like(p[:, 0]) if diagonal is None else diagonal[:, 0]
+    den = p[:, 0] * q[:, 0] - d
+    ok = den > 1e-12
+    return np.where(ok, _ratio(u[:, 0] - 0.5 * d, den, ok), np.nan)
 
 
 def within_class_auroc(
-    u: FloatArray, p: FloatArray, q: FloatArray, include: np.ndarray | None = None
+    u: FloatArray,
+    p: FloatArray,
+    q: FloatArray,
+    include: np.ndarray | None = None,
+    weighting: str = "entries",
+    diagonal: FloatArray | None = None,
 ) -> FloatArray:
-    """(R,) mean class AUROC, weighted by each class's entries ``p + q``, over the classes in
-    ``include`` ((C,) or per row (R, C) bool; all when None) that have both outcomes in the
-    row; NaN if none."""
-    den = p * q
-    ok = den > 0
+    """(R,) mean class AUROC over the classes in ``include`` ((C,) or per row (R, C) bool; all
+    when None) that have both outcomes in the row, weighted by each class's entries ``p + q``
+    (``weighting="entries"``) or its comparable pairs ``p q`` (``"pairs"``); NaN if none.
+    ``diagonal``: the self-pairs to leave out (module docstring)."""
+    if weighting not in WEIGHTINGS:
+        raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
+    d = np.zeros_like(p) if diagonal is None else diagonal
+    den = p * q - d
+    ok = den > 1e-12
     if include is not None:
         inc = np.asarray(include, dtype=bool)
         ok &= inc[None, :] if inc.ndim == 1 else inc
-    auc = np.where(ok, u / np.where(ok, den, 1.0), 0.0)
-    w = np.where(ok, p + q, 0.0)
+    auc = _ratio(u - 0.5 * d, den, ok)
+    w = np.where(ok, p + q if weighting == "entries" else den, 0.0)
     total = w.sum(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(total > 0, (auc * w).sum(axis=1) / np.where(total > 0, total, 1.0), np.nan)

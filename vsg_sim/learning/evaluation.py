@@ -9,7 +9,8 @@ generator's true probabilities describe, and reports the gap ``oracle - model``;
 the realised-label metrics, the EXPECTED metrics against the true probabilities
 (:mod:`vsg_sim.learning.expected`) of the model, the fitted class prior and the reference
 predictors of :mod:`vsg_sim.learning.oracles` (ideal class prior, activity-blind oracle, Bayes
-oracle), and paired scene-bootstrap intervals of model - class prior.
+oracle), the within-class sensitivity (class weighting x inclusion threshold), and paired
+scene-bootstrap BCa intervals of model - class prior (method, unit and scene count recorded).
 """
 
 from __future__ import annotations

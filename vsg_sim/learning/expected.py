@@ -13,29 +13,42 @@ real data allows. The expected metrics replace the one flip by its distribution:
   expectation of the ratio, not the ratio of the expected concordant pairs and pairs.
 * ``auroc_within_class``: the same with pairs formed only inside an object class (the full
   taxonomy class): per class the AUROC, averaged over the classes weighted by their entries
-  ("pairs" of object and rescan). A class is included when the probability that its entries
-  show both outcomes is at least :attr:`ExpectedConfig.min_both` (computed exactly), and in a
-  draw where it shows only one outcome it is left out of that draw's average. A class prior
-  scores exactly 0.5 here: it is what graph context adds beyond the class rates.
+  (:data:`WITHIN_WEIGHTING`; an entry is one object in one reference -> rescan pair). A
+  class takes part in a draw where its entries show both outcomes; with
+  :attr:`ExpectedConfig.min_both` > 0 only classes whose probability of showing both outcomes
+  (computed exactly) is at least that take part at all. The default, 0, keeps every class, so
+  that the expected within-class AUROC is exactly the expectation of the realised one. A class
+  prior scores exactly 0.5 here: it is what graph context adds beyond the class rates. The
+  definition, the choice of weighting and threshold, and their sensitivity are in
+  docs/learning.md ("Within-class AUROC"); ``auroc_within_class_{entries,pairs}_t{t}``
+  (:func:`within_key`) are the sensitivity values, computed from the same draws, with the
+  classes weighted by entries or by comparable pairs and the threshold at each of
+  :data:`WITHIN_THRESHOLDS` (``classes_within_t{t}`` classes take part).
 * ``log_loss``: :math:`-\frac1N\sum_i p_i \log q_i + (1 - p_i)\log(1 - q_i)` (predictions
   :math:`q` clipped to :math:`[10^{-6}, 1 - 10^{-6}]`), the expected log-loss, and ``brier``:
   :math:`\frac1N\sum_i (q_i - p_i)^2 + p_i(1 - p_i)`, the expected Brier score; both exact.
   The oracle's values are the floors (the outcomes' own entropy and variance).
 
 Beside them, ``realised_auroc`` and ``realised_auroc_within_class`` are the AUROCs against the
-realised labels (within class: over the classes that show both outcomes), what real data
-allows.
+realised labels (within class: over the classes that show both outcomes; weighted by pairs:
+``realised_auroc_within_class_pairs``), what real data allows.
 
 :func:`bootstrap_replicates` resamples whole SCENES with replacement (seeded multiplicities,
 the same for every model, so that differences are paired) and returns, per replicate, the
 realised and expected AUROCs (pooled and within class). The realised labels are data: a
 resampled scene brings its labels. The expected ones are the expected metrics OF the
 resampled set: every copy of a scene gets its own outcomes (an entry of multiplicity ``m``
-has ``Binomial(m, p)`` positive copies), the classes are included by the same rule on the
-copies, and :attr:`ExpectedConfig.bootstrap_draws` draws are averaged (the same draws for
-every model: paired).
-:func:`difference_interval` turns two models' replicates into the 95% basic (pivotal)
-bootstrap interval of their difference.
+has ``Binomial(m, p)`` positive copies), the pairs of an entry's copies with each other are
+left out (they are ties that the original set, one outcome per entry, never has), the classes
+are included by the same rule on the copies, and :attr:`ExpectedConfig.bootstrap_draws` draws
+are averaged (the same draws for every model: paired). :func:`jackknife_values` gives the
+leave-one-scene-out values of the same metrics (expected ones over
+:data:`JACKKNIFE_DRAWS` draws shared by all left-out scenes and models).
+:func:`difference_interval` turns two models' replicates into the 95% interval of their
+difference: BCa (bias-corrected and accelerated; bias from the scene-bootstrap replicates,
+acceleration from the scene jackknife) where the jackknife values are given, else the
+percentile interval; the result records the method, the unit (scene), the number of
+clusters (scenes) and of replicates.
 """
 
 from __future__ import annotations
@@ -49,13 +62,16 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
+from scipy.special import ndtr, ndtri
 from torch_geometric.data import Data
 
 from vsg_sim.learning.concordance import (
+    WEIGHTINGS,
     RankIndex,
     concordance,
     pooled_auroc,
     rank_index,
+    self_pairs,
     within_class_auroc,
 )
 from vsg_sim.learning.embedding import VARIABILITIES
@@ -71,8 +87,31 @@ BOOTSTRAP_METRICS: tuple[str, ...] = (
     "expected_auroc",
     "expected_auroc_within_class",
 )
+#: The class weighting of ``auroc_within_class`` (docs/learning.md, "Within-class AUROC").
+WITHIN_WEIGHTING = "entries"
+#: Inclusion thresholds of the within-class sensitivity: a class takes part when P(its entries
+#: show both outcomes) >= t (0: every class, as in the realised within-class AUROC).
+WITHIN_THRESHOLDS: tuple[float, ...] = (0.0, 0.1, 0.25, 0.5)
+#: Interval methods of :func:`difference_interval` ("basic" only to compare with).
+INTERVAL_METHODS: tuple[str, ...] = ("bca", "percentile", "basic")
+#: Outcome draws per left-out scene of the expected metrics' jackknife (BCa acceleration).
+JACKKNIFE_DRAWS = 200
+#: The resampled unit of every bootstrap here.
+UNIT = "scene"
 _CHUNK = 256  # rows per concordance call (bounds memory: rows x groups floats)
 _EPS = 1e-6
+
+
+def within_key(weighting: str, threshold: float) -> str:
+    """Report key of one within-class sensitivity value: ``auroc_within_class_pairs_t0.25``."""
+    if weighting not in WEIGHTINGS:
+        raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
+    return f"auroc_within_class_{weighting}_t{threshold:g}"
+
+
+def classes_key(threshold: float) -> str:
+    """Report key of the number of classes that take part at an inclusion threshold."""
+    return f"classes_within_t{threshold:g}"
 
 
 @dataclass(frozen=True)
@@ -82,15 +121,16 @@ class ExpectedConfig:
     Attributes:
         draws: outcome draws per expected AUROC (2,000: standard errors ~0.0003-0.0008).
         seed: seeds the draws and the bootstrap (the same for every model: paired).
-        min_both: a class enters the within-class AUROC when P(its entries show both
-            outcomes) >= this.
+        min_both: a class takes part in the within-class AUROC only when P(its entries show
+            both outcomes) >= this (0, the default: every class, in the draws where it shows
+            both outcomes; docs/learning.md says why).
         bootstrap: scene bootstrap replicates.
         bootstrap_draws: outcome draws per replicate for the expected AUROCs.
     """
 
     draws: int = 2000
     seed: int = 0
-    min_both: float = 0.5
+    min_both: float = 0.0
     bootstrap: int = 1000
     bootstrap_draws: int = 10
 
@@ -101,8 +141,8 @@ class ExpectedConfig:
                 raise ValueError(f"ExpectedConfig.{name} must be a positive integer, got {v!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(f"ExpectedConfig.seed must be a non-negative int, got {self.seed!r}")
-        if not 0.0 < self.min_both <= 1.0:
-            raise ValueError(f"ExpectedConfig.min_both must lie in (0, 1], got {self.min_both!r}")
+        if not 0.0 <= self.min_both <= 1.0:
+            raise ValueError(f"ExpectedConfig.min_both must lie in [0, 1], got {self.min_both!r}")
 
 
 @dataclass(frozen=True)
@@ -206,7 +246,16 @@ class _Column:
     scenes: IntArray
     pooled: RankIndex
     within: RankIndex
-    include: BoolArray  # per class segment of ``within``
+    both: FloatArray  # per class segment of ``within``: P(both outcomes)
+    min_both: float
+
+    @property
+    def include(self) -> BoolArray:
+        return self.included(self.min_both)
+
+    def included(self, threshold: float) -> BoolArray:
+        """Class segments that take part at an inclusion threshold (P(both) > 0 always)."""
+        return (self.both >= threshold) & (self.both > 0)
 
 
 def _column(scores: np.ndarray, rows: TruthRows, k: int, config: ExpectedConfig) -> _Column:
@@ -216,8 +265,10 @@ def _column(scores: np.ndarray, rows: TruthRows, k: int, config: ExpectedConfig)
     s = np.asarray(scores, dtype=np.float64)[m, k]
     within = rank_index(s, cls)
     both = both_outcomes_probability(p, cls)
-    include = np.array([both[int(c)] >= config.min_both for c in within.classes], dtype=bool)
-    return _Column(p, rows.y[m, k], s, rows.scenes[m], rank_index(s), within, include)
+    both_seg = np.array([both[int(c)] for c in within.classes], dtype=np.float64)
+    return _Column(
+        p, rows.y[m, k], s, rows.scenes[m], rank_index(s), within, both_seg, config.min_both
+    )
 
 
 def _mean_se(values: FloatArray) -> tuple[float, float]:
@@ -232,19 +283,24 @@ def expected_report(
     scores: np.ndarray, rows: TruthRows, config: ExpectedConfig | None = None
 ) -> dict[str, dict[str, float]]:
     """Per variability: the expected metrics of ``scores`` (M, 3) (module docstring), the
-    realised within-class AUROC, the number of included classes and of entries."""
+    realised AUROCs, the within-class sensitivity, the number of included classes and of
+    entries."""
     config = config or ExpectedConfig()
     scores = np.asarray(scores, dtype=np.float64)
     if scores.shape != rows.p_true.shape:
         raise ValueError(f"scores have shape {scores.shape}, rows {rows.p_true.shape}")
     out: dict[str, dict[str, float]] = {}
+    variants = [(w, t) for w in WEIGHTINGS for t in WITHIN_THRESHOLDS]
     for k, var in enumerate(VARIABILITIES):
         col = _column(scores, rows, k, config)
         pooled, within = [], []
+        sens: dict[tuple[str, float], list[FloatArray]] = {v: [] for v in variants}
         for ys in _draw_chunks(col.p, config.draws, _rng(config, k)):
             pooled.append(pooled_auroc(*concordance(col.pooled, ys, 1.0 - ys)))
             u, pp, qq = concordance(col.within, ys, 1.0 - ys)
-            within.append(within_class_auroc(u, pp, qq, col.include))
+            within.append(within_class_auroc(u, pp, qq, col.include, WITHIN_WEIGHTING))
+            for w, t in variants:
+                sens[w, t].append(within_class_auroc(u, pp, qq, col.included(t), w))
         e_auc, e_se = _mean_se(np.concatenate(pooled)) if pooled else (math.nan, math.nan)
         w_auc, w_se = _mean_se(np.concatenate(within)) if within else (math.nan, math.nan)
         q = np.clip(col.scores, _EPS, 1.0 - _EPS)
@@ -264,10 +320,22 @@ def expected_report(
             if n
             else math.nan,
             "realised_auroc": realised,
-            "realised_auroc_within_class": float(within_class_auroc(u, pp, qq)[0]),
+            "realised_auroc_within_class": float(
+                within_class_auroc(u, pp, qq, weighting=WITHIN_WEIGHTING)[0]
+            ),
+            "realised_auroc_within_class_pairs": float(
+                within_class_auroc(u, pp, qq, weighting="pairs")[0]
+            ),
             "classes_within": int(col.include.sum()),
+            "classes": int(col.within.num_classes),
             "count": n,
         }
+        for w, t in variants:
+            out[var][within_key(w, t)] = (
+                _mean_se(np.concatenate(sens[w, t]))[0] if sens[w, t] else math.nan
+            )
+        for t in WITHIN_THRESHOLDS:
+            out[var][classes_key(t)] = int(col.included(t).sum())
     return out
 
 
@@ -301,6 +369,48 @@ def _all_of(w: FloatArray, p: FloatArray, seg: sp.csr_matrix, positive: bool) ->
     return np.exp(np.asarray((seg.T @ terms.T).T))
 
 
+def _included_on_copies(
+    w: FloatArray, col: _Column, seg: sp.csr_matrix, config: ExpectedConfig
+) -> BoolArray | None:
+    """(R, C) classes taking part under entry multiplicities ``w`` (R, N): P(both outcomes)
+    over the copies >= ``min_both``; None (every class) when ``min_both`` is 0."""
+    if config.min_both <= 0:
+        return None
+    all_neg = _all_of(w, col.p, seg, positive=False)
+    all_pos = _all_of(w, col.p, seg, positive=True)
+    return np.asarray((1.0 - all_neg - all_pos) >= config.min_both)
+
+
+def _expected_on_copies(
+    col: _Column, pos: FloatArray, neg: FloatArray, include: BoolArray | None
+) -> tuple[FloatArray, FloatArray]:
+    """(R,) pooled and within-class AUROC of outcome rows ``pos`` / ``neg`` (R, N) of copies,
+    the pairs of an entry's copies with each other left out."""
+    e_pooled = pooled_auroc(
+        *concordance(col.pooled, pos, neg), diagonal=self_pairs(col.pooled, pos, neg)
+    )
+    u, pp, qq = concordance(col.within, pos, neg)
+    e_within = within_class_auroc(
+        u, pp, qq, include, WITHIN_WEIGHTING, diagonal=self_pairs(col.within, pos, neg)
+    )
+    return e_pooled, e_within
+
+
+def _realised(col: _Column, w: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """(R,) realised pooled and within-class AUROC under entry weights ``w`` (R, N)."""
+    y = col.y.astype(np.float64)
+    pooled = pooled_auroc(*concordance(col.pooled, w * y, w * (1 - y)))
+    u, pp, qq = concordance(col.within, w * y, w * (1 - y))
+    return pooled, within_class_auroc(u, pp, qq, weighting=WITHIN_WEIGHTING)
+
+
+def _nanmean_rows(values: FloatArray, per: int) -> FloatArray:
+    """Mean over consecutive groups of ``per`` values, NaNs left out (NaN if all are)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.asarray(np.nanmean(values.reshape(-1, per), axis=1))
+
+
 def bootstrap_replicates(
     scores: np.ndarray, rows: TruthRows, config: ExpectedConfig | None = None
 ) -> dict[str, dict[str, FloatArray]]:
@@ -315,35 +425,102 @@ def bootstrap_replicates(
     for k, var in enumerate(VARIABILITIES):
         col = _column(scores, rows, k, config)
         rng = _rng(config, k, 1_000_033)
-        y = col.y.astype(np.float64)
         res: dict[str, list[FloatArray]] = {m: [] for m in BOOTSTRAP_METRICS}
         d = config.bootstrap_draws
         step = max(1, _CHUNK // d)
         seg = _class_matrix(col.within)
         for b0 in range(0, config.bootstrap, step):
             w = mult[b0 : b0 + step][:, col.scenes]  # (b, n) entry multiplicities
-            res["auroc"].append(pooled_auroc(*concordance(col.pooled, w * y, w * (1 - y))))
-            res["auroc_within_class"].append(
-                within_class_auroc(*concordance(col.within, w * y, w * (1 - y)))
-            )
+            r_pooled, r_within = _realised(col, w)
+            res["auroc"].append(r_pooled)
+            res["auroc_within_class"].append(r_within)
             # every copy of a resampled entry gets its own outcome: Binomial(m, p) positives
-            pos = rng.binomial(np.repeat(w[:, None, :], d, axis=1).astype(np.int64), col.p)
-            pos = pos.reshape(-1, len(y)).astype(np.float64)
+            copies = np.repeat(w[:, None, :], d, axis=1).astype(np.int64)
+            pos: FloatArray = rng.binomial(copies, col.p).reshape(-1, len(col.p)).astype(np.float64)
             neg = np.repeat(w, d, axis=0) - pos
-            # classes included in this replicate (P(both outcomes) over its copies)
-            all_neg = _all_of(w, col.p, seg, positive=False)
-            all_pos = _all_of(w, col.p, seg, positive=True)
-            include = np.repeat((1.0 - all_neg - all_pos) >= config.min_both, d, axis=0)
-            e_pooled = pooled_auroc(*concordance(col.pooled, pos, neg)).reshape(-1, d)
-            u, pp, qq = concordance(col.within, pos, neg)
-            e_within = within_class_auroc(u, pp, qq, include).reshape(-1, d)
+            include = _included_on_copies(w, col, seg, config)
+            if include is not None:
+                include = np.repeat(include, d, axis=0)
+            e_pooled, e_within = _expected_on_copies(col, pos, neg, include)
             # a replicate whose draws all lack one outcome gives NaN (dropped downstream)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                res["expected_auroc"].append(np.nanmean(e_pooled, axis=1))
-                res["expected_auroc_within_class"].append(np.nanmean(e_within, axis=1))
+            res["expected_auroc"].append(_nanmean_rows(e_pooled, d))
+            res["expected_auroc_within_class"].append(_nanmean_rows(e_within, d))
         out[var] = {m: np.concatenate(v) for m, v in res.items()}
     return out
+
+
+def jackknife_values(
+    scores: np.ndarray, rows: TruthRows, config: ExpectedConfig | None = None
+) -> dict[str, dict[str, FloatArray]]:
+    """Per variability and metric of :data:`BOOTSTRAP_METRICS`: (S,) leave-one-scene-out
+    values of ``scores`` (M, 3), in ``rows.scene_ids`` order, for the acceleration of the BCa
+    interval. The expected metrics average :data:`JACKKNIFE_DRAWS` seeded outcome draws, the
+    same for every left-out scene and every model (common random numbers: the values differ by
+    the scene left out, not by Monte Carlo noise)."""
+    config = config or ExpectedConfig()
+    scores = np.asarray(scores, dtype=np.float64)
+    if scores.shape != rows.p_true.shape:
+        raise ValueError(f"scores have shape {scores.shape}, rows {rows.p_true.shape}")
+    num_scenes = len(rows.scene_ids)
+    keep = 1.0 - np.eye(num_scenes)  # row s leaves scene s out
+    out: dict[str, dict[str, FloatArray]] = {}
+    for k, var in enumerate(VARIABILITIES):
+        col = _column(scores, rows, k, config)
+        w_all = keep[:, col.scenes]  # (S, n)
+        r_pooled, r_within = _realised(col, w_all)
+        rng = _rng(config, k, 1_000_037)
+        ys = (rng.random((JACKKNIFE_DRAWS, len(col.p))) < col.p[None, :]).astype(np.float64)
+        seg = _class_matrix(col.within)
+        e_pooled: list[FloatArray] = []
+        e_within: list[FloatArray] = []
+        step = max(1, _CHUNK // JACKKNIFE_DRAWS)
+        for s0 in range(0, num_scenes, step):
+            w = w_all[s0 : s0 + step]
+            pos = (w[:, None, :] * ys[None, :, :]).reshape(-1, len(col.p))
+            neg = np.repeat(w, JACKKNIFE_DRAWS, axis=0) - pos
+            include = _included_on_copies(w, col, seg, config)
+            if include is not None:
+                include = np.repeat(include, JACKKNIFE_DRAWS, axis=0)
+            ep, ew = _expected_on_copies(col, pos, neg, include)
+            e_pooled.append(_nanmean_rows(ep, JACKKNIFE_DRAWS))
+            e_within.append(_nanmean_rows(ew, JACKKNIFE_DRAWS))
+        nan = np.full(num_scenes, np.nan)
+        out[var] = {
+            "auroc": r_pooled,
+            "auroc_within_class": r_within,
+            "expected_auroc": np.concatenate(e_pooled) if e_pooled else nan,
+            "expected_auroc_within_class": np.concatenate(e_within) if e_within else nan,
+        }
+    return out
+
+
+def _seed_mean(values: Sequence[FloatArray] | FloatArray) -> FloatArray:
+    return np.asarray(np.mean(np.atleast_2d(np.asarray(values, dtype=np.float64)), axis=0))
+
+
+def bca_levels(
+    replicates: FloatArray, point: float, jackknife: FloatArray, level: float = 0.95
+) -> tuple[float, float, float, float]:
+    """(lower level, upper level, z0, acceleration) of the BCa interval (Efron 1987): the
+    replicate quantiles to read. ``z0`` is the normal quantile of the share of replicates below
+    ``point`` (ties counted half, clipped to [0.5 / B, 1 - 0.5 / B]); the acceleration is
+    ``sum d^3 / (6 (sum d^2)^1.5)``, ``d`` the jackknife values' mean minus each value (0 when
+    they are all equal)."""
+    reps = replicates[np.isfinite(replicates)]
+    b = len(reps)
+    if not b:
+        raise ValueError("BCa needs finite replicates")
+    tie = np.isclose(reps, point, rtol=0.0, atol=1e-12)
+    below = (np.sum((reps < point) & ~tie) + 0.5 * np.sum(tie)) / b
+    z0 = float(ndtri(min(max(below, 0.5 / b), 1.0 - 0.5 / b)))
+    jk = jackknife[np.isfinite(jackknife)]
+    dev = jk.mean() - jk if len(jk) else np.zeros(0)
+    ss = float(np.sum(dev**2))
+    accel = float(np.sum(dev**3) / (6.0 * ss**1.5)) if ss > 1e-24 else 0.0
+    z = ndtri(np.array([(1 - level) / 2, (1 + level) / 2]))
+    num = z0 + z
+    lo, hi = np.clip(ndtr(z0 + num / np.maximum(1.0 - accel * num, 1e-12)), 0.0, 1.0)
+    return float(lo), float(hi), z0, accel
 
 
 def difference_interval(
@@ -351,28 +528,76 @@ def difference_interval(
     b: Sequence[FloatArray] | FloatArray,
     point: float,
     level: float = 0.95,
-) -> dict[str, float]:
-    """``point`` (the difference a - b on the full test set) with its basic (pivotal) bootstrap
-    interval ``[2 point - q_hi, 2 point - q_lo]`` from the quantiles of the replicate
-    differences, which corrects for the bootstrap bias of these ratio statistics (stored as
-    ``bias``, mean replicate minus point, beside the plain percentile interval). ``a`` / ``b``
-    may be lists of replicate vectors (one per training seed, same multiplicities): the
-    seed-mean difference is resampled."""
-    ra = np.mean(np.atleast_2d(np.asarray(a, dtype=np.float64)), axis=0)
-    rb = np.mean(np.atleast_2d(np.asarray(b, dtype=np.float64)), axis=0)
-    diff = ra - rb
+    jackknife: tuple[Sequence[FloatArray] | FloatArray, Sequence[FloatArray] | FloatArray]
+    | None = None,
+    method: str | None = None,
+) -> dict[str, Any]:
+    """``point`` (the difference a - b on the full test set) with the ``level`` interval of the
+    paired scene-bootstrap replicate differences.
+
+    ``a`` / ``b``: (B,) replicates, or lists of them (one per training seed, same
+    multiplicities): the seed-mean difference is resampled. ``jackknife``: the (S,)
+    leave-one-scene-out values of a and b (or lists per seed, :func:`jackknife_values`).
+    ``method``: ``"bca"`` (the default with ``jackknife``; bias-corrected and accelerated, the
+    limits are replicate quantiles, so they stay inside the statistic's range),
+    ``"percentile"`` (the default without; the replicate quantiles at (1 -/+ level) / 2) or
+    ``"basic"`` (``2 point - q``, which can leave the range; only to compare with). The result
+    records the method, the unit and the number of clusters (scenes) and replicates, the
+    percentile limits, ``bias`` (mean replicate minus point) and, for BCa, ``z0``, the
+    acceleration and the quantile levels read.
+    """
+    method = method or ("bca" if jackknife is not None else "percentile")
+    if method not in INTERVAL_METHODS:
+        raise ValueError(f"method must be one of {INTERVAL_METHODS}, got {method!r}")
+    if method == "bca" and jackknife is None:
+        raise ValueError("the BCa interval needs the jackknife values")
+    diff = _seed_mean(a) - _seed_mean(b)
     diff = diff[np.isfinite(diff)]
-    if not len(diff) or not math.isfinite(point):
-        return {"diff": point, "low": math.nan, "high": math.nan, "replicates": len(diff)}
-    lo, hi = np.quantile(diff, [(1 - level) / 2, (1 + level) / 2])
-    return {
+    jd = None if jackknife is None else _seed_mean(jackknife[0]) - _seed_mean(jackknife[1])
+    out: dict[str, Any] = {
         "diff": float(point),
-        "low": float(2 * point - hi),
-        "high": float(2 * point - lo),
-        "percentile_low": float(lo),
-        "percentile_high": float(hi),
-        "bias": float(np.mean(diff) - point),
+        "low": math.nan,
+        "high": math.nan,
+        "method": {"bca": "BCa", "percentile": "percentile", "basic": "basic"}[method],
+        "level": level,
+        "unit": UNIT,
+        "clusters": None if jd is None else len(jd),
         "replicates": len(diff),
+    }
+    if not len(diff) or not math.isfinite(point):
+        return out
+    q_lo, q_hi = (float(x) for x in np.quantile(diff, [(1 - level) / 2, (1 + level) / 2]))
+    out |= {"percentile_low": q_lo, "percentile_high": q_hi, "bias": float(np.mean(diff) - point)}
+    if method == "percentile":
+        out |= {"low": q_lo, "high": q_hi}
+    elif method == "basic":
+        out |= {"low": 2 * point - q_hi, "high": 2 * point - q_lo}
+    else:
+        assert jd is not None
+        lo, hi, z0, accel = bca_levels(diff, point, jd, level)
+        b_lo, b_hi = (float(x) for x in np.quantile(diff, [lo, hi]))
+        out |= {
+            "low": b_lo,
+            "high": b_hi,
+            "z0": z0,
+            "acceleration": accel,
+            "levels": [lo, hi],
+        }
+    return out
+
+
+def interval_record(config: ExpectedConfig, clusters: int, level: float = 0.95) -> dict[str, Any]:
+    """How the intervals of a section or study were made (for its JSON)."""
+    return {
+        "method": "BCa",
+        "level": level,
+        "unit": UNIT,
+        "clusters": clusters,
+        "replicates": config.bootstrap,
+        "paired": True,
+        "bias": "scene-bootstrap replicates",
+        "acceleration": "leave-one-scene-out jackknife",
+        "jackknife_draws": JACKKNIFE_DRAWS,
     }
 
 
@@ -382,8 +607,9 @@ def expected_section(
     config: ExpectedConfig | None = None,
     differences: Sequence[tuple[str, str]] = (),
 ) -> dict[str, Any]:
-    """Expected reports of every named score set (M, 3) and the bootstrap intervals of the
-    named differences ``(a, b)`` (a - b), per variability and :data:`BOOTSTRAP_METRICS`."""
+    """Expected reports of every named score set (M, 3) and the BCa scene-bootstrap intervals
+    of the named differences ``(a, b)`` (a - b), per variability and
+    :data:`BOOTSTRAP_METRICS`."""
     config = config or ExpectedConfig()
     reports = {name: expected_report(s, rows, config) for name, s in scores.items()}
     needed = sorted({n for pair in differences for n in pair})
@@ -391,6 +617,7 @@ def expected_section(
     if unknown:
         raise ValueError(f"differences name unknown score sets {unknown}; known: {list(scores)}")
     reps = {n: bootstrap_replicates(scores[n], rows, config) for n in needed}
+    jack = {n: jackknife_values(scores[n], rows, config) for n in needed}
     diffs: dict[str, Any] = {}
     for a, b in differences:
         diffs[f"{a} - {b}"] = {
@@ -399,6 +626,7 @@ def expected_section(
                     reps[a][var][m],
                     reps[b][var][m],
                     headline(reports[a], var, m) - headline(reports[b], var, m),
+                    jackknife=(jack[a][var][m], jack[b][var][m]),
                 )
                 for m in BOOTSTRAP_METRICS
             }
@@ -409,9 +637,11 @@ def expected_section(
             "draws": config.draws,
             "seed": config.seed,
             "min_both": config.min_both,
+            "within_weighting": WITHIN_WEIGHTING,
             "bootstrap": config.bootstrap,
             "bootstrap_draws": config.bootstrap_draws,
         },
+        "interval": interval_record(config, len(rows.scene_ids)),
         "scenes": len(rows.scene_ids),
         "entries": [int(rows.mask[:, k].sum()) for k in range(len(VARIABILITIES))],
         "reports": reports,
@@ -432,7 +662,8 @@ def headline(report: Mapping[str, Mapping[str, float]], var: str, metric: str) -
 
 
 def format_expected(section: Mapping[str, Any]) -> str:
-    """Text tables of :func:`expected_section`: one line per score set, then the differences."""
+    """Text tables of :func:`expected_section`: one line per score set, the within-class
+    sensitivity, then the differences."""
     cols = (("auroc", "AUROC"), ("auroc_within_class", "within"), ("log_loss", "logloss"))
     head = "".join(f" | {v[:5]} {c}" for v in VARIABILITIES for _, c in cols)
     lines = [
@@ -447,8 +678,28 @@ def format_expected(section: Mapping[str, Any]) -> str:
             for c, s in cols
         )
         lines.append(f"{name[:26]:26s}{cells}")
+    lines.append(
+        "\nexpected within-class AUROC by class weighting and inclusion threshold t "
+        f"(P(both outcomes) >= t; default: {WITHIN_WEIGHTING}, "
+        f"t = {section['config']['min_both']:g}):"
+    )
+    thr = "/".join(f"{t:g}" for t in WITHIN_THRESHOLDS)
+    for name, rep in section["reports"].items():
+        parts = []
+        for v in VARIABILITIES:
+            vals = "; ".join(
+                f"{w} " + "/".join(f"{rep[v][within_key(w, t)]:.3f}" for t in WITHIN_THRESHOLDS)
+                for w in WEIGHTINGS
+            )
+            parts.append(f"{v} {vals}")
+        lines.append(f"  {name[:26]:26s} t = {thr}: " + " | ".join(parts))
+    interval = section.get("interval", {})
     for label, per_var in section["differences"].items():
-        lines.append(f"\n{label} (95% scene-bootstrap interval):")
+        lines.append(
+            f"\n{label} (95% paired scene-bootstrap {interval.get('method', '')} interval, "
+            f"{interval.get('clusters', '?')} scenes, {interval.get('replicates', '?')} "
+            "replicates):"
+        )
         for var, cells in per_var.items():
             lines.append(
                 f"  {var:9s}"

@@ -5,9 +5,12 @@ futures setting) for every seed and scored on the test reference -> rescan pairs
 default synthetic set: expected pooled and within-class AUROC, expected log-loss and Brier
 (mean +- std over the seeds), the realised-label AUROCs beside them, and the reference rows
 (ideal class prior, activity-blind oracle, Bayes oracle). Differences model - class prior,
-model - MLP and model - DeltaVSG come with the 95% paired scene-bootstrap interval of the
-seed-mean difference (:func:`vsg_sim.learning.expected.bootstrap_replicates`); ``*`` marks an
-interval that excludes zero.
+model - MLP and model - DeltaVSG come with the 95% paired scene-bootstrap BCa interval of the
+seed-mean difference (replicates: :func:`vsg_sim.learning.expected.bootstrap_replicates`,
+acceleration: :func:`vsg_sim.learning.expected.jackknife_values`); ``*`` marks an interval
+that excludes zero. A sensitivity table per variability shows the expected within-class AUROC
+with the classes weighted by entries (the default) and by comparable pairs, at each inclusion
+threshold of :data:`vsg_sim.learning.expected.WITHIN_THRESHOLDS`, computed from the same draws.
 """
 
 from __future__ import annotations
@@ -17,8 +20,18 @@ from pathlib import Path
 from typing import Any
 
 from vsg_sim.data.fileio import atomic_write_bytes, atomic_write_json, atomic_write_text
+from vsg_sim.learning.concordance import WEIGHTINGS
 from vsg_sim.learning.embedding import VARIABILITIES
-from vsg_sim.learning.expected import bootstrap_replicates, expected_report
+from vsg_sim.learning.expected import (
+    WITHIN_THRESHOLDS,
+    WITHIN_WEIGHTING,
+    bootstrap_replicates,
+    classes_key,
+    expected_report,
+    interval_record,
+    jackknife_values,
+    within_key,
+)
 from vsg_sim.learning.experiments.plan import TABLE1_MODELS
 from vsg_sim.learning.experiments.studies import (
     BLIND_ORACLE,
@@ -36,6 +49,7 @@ from vsg_sim.learning.experiments.study_report import (
     aggregate,
     cell_diff,
     figure,
+    fmt,
     md_table,
     mean_std,
     metric_table,
@@ -75,6 +89,7 @@ def _write(
 ) -> dict[str, Any]:
     reports: dict[str, list[Any]] = {}
     reps: dict[str, list[Any]] = {}
+    jack: dict[str, list[Any]] = {}
     meta: dict[str, list[Any]] = {}
     for cfg, r in zip(configs, runs, strict=True):
         reports.setdefault(cfg.model, []).append(
@@ -83,6 +98,7 @@ def _write(
         reps.setdefault(cfg.model, []).append(
             bootstrap_replicates(r.scores, data.rows, plan.expected)
         )
+        jack.setdefault(cfg.model, []).append(jackknife_values(r.scores, data.rows, plan.expected))
         meta.setdefault(cfg.model, []).append(r)
     for name in REFERENCE_ROWS:
         reports[name] = [expected_report(data.references[name], data.rows, plan.expected)]
@@ -96,7 +112,9 @@ def _write(
         rows_json[name] = agg
     diffs: dict[str, Any] = {}
     for a, b in comparisons(models):
-        diffs[f"{a} - {b}"] = seed_differences(reports[a], reports[b], reps[a], reps[b])
+        diffs[f"{a} - {b}"] = seed_differences(
+            reports[a], reports[b], reps[a], reps[b], jack[a], jack[b]
+        )
     result = {
         "table": "expected",
         "data": plan.extra.get("data"),
@@ -109,8 +127,11 @@ def _write(
             "bootstrap": plan.expected.bootstrap,
             "bootstrap_draws": plan.expected.bootstrap_draws,
             "min_both": plan.expected.min_both,
+            "within_weighting": WITHIN_WEIGHTING,
+            "within_thresholds": list(WITHIN_THRESHOLDS),
             "seed": plan.expected.seed,
         },
+        "interval": interval_record(plan.expected, len(data.rows.scene_ids)),
         "pairs": len({(k.scene_id, k.target_id) for k in data.keys}),
         "scenes": len(data.rows.scene_ids),
         "rows": rows_json,
@@ -155,8 +176,8 @@ def expected_markdown(result: dict[str, Any]) -> str:
         "",
         metric_table(rows, ("realised_auroc", "realised_auroc_within_class", "brier")),
         "",
-        "Differences (seed-mean difference on the full test set, 95% paired scene-bootstrap "
-        f"interval, {result['expected']['bootstrap']} replicates; * excludes zero):",
+        *sensitivity_markdown(result),
+        _differences_caption(result),
         "",
     ]
     head = ["difference"] + [
@@ -172,6 +193,59 @@ def expected_markdown(result: dict[str, Any]) -> str:
         body.append([label, *cells])
     parts.append(md_table(head, body))
     return "\n".join(parts) + "\n"
+
+
+def _differences_caption(result: dict[str, Any]) -> str:
+    iv = result.get("interval") or {}
+    return (
+        "Differences (seed-mean difference on the full test set, 95% paired scene-bootstrap "
+        f"{iv.get('method', 'percentile')} interval: unit {iv.get('unit', 'scene')}, "
+        f"{iv.get('clusters', result['scenes'])} scenes, "
+        f"{iv.get('replicates', result['expected']['bootstrap'])} replicates; within-class "
+        f"AUROC at the default, {result['expected'].get('within_weighting', 'entries')}-weighted"
+        f", t = {result['expected']['min_both']:g}; * excludes zero):"
+    )
+
+
+def sensitivity_markdown(result: dict[str, Any]) -> list[str]:
+    """Per variability, a table of the expected within-class AUROC by class weighting and
+    inclusion threshold, with the realised within-class AUROC by weighting beside it."""
+    thresholds = result["expected"].get("within_thresholds", list(WITHIN_THRESHOLDS))
+    rows = list(result["rows"].items())
+    if not rows or within_key("pairs", thresholds[0]) not in rows[0][1][VARIABILITIES[0]]:
+        return []
+    default = (
+        result["expected"].get("within_weighting", "entries"),
+        result["expected"]["min_both"],
+    )
+    out = [
+        'Within-class AUROC, sensitivity (docs/learning.md, "Within-class AUROC"): expected, '
+        "with the classes weighted by entries or by comparable (positive, negative) pairs and "
+        "a class taking part only when P(it shows both outcomes) >= t (t = 0: every class, in "
+        "the draws where it shows both), from the same outcome draws; the realised-label "
+        "values (every class that shows both outcomes) beside them. ** marks the default.",
+        "",
+    ]
+    for v in VARIABILITIES:
+        first = rows[0][1][v]
+        counts = ", ".join(f"{first.get(classes_key(t), '?')} at t = {t:g}" for t in thresholds)
+        out += [f"{v}: classes taking part {counts} (of {first.get('classes', '?')}).", ""]
+        head = ["row"]
+        for w in WEIGHTINGS:
+            for t in thresholds:
+                mark = "**" if (w, t) == default else ""
+                head.append(f"{mark}E {w} t={t:g}{mark}")
+        head += ["realised entries", "realised pairs"]
+        body = []
+        for name, agg in rows:
+            cells = [fmt(agg[v].get(within_key(w, t))) for w in WEIGHTINGS for t in thresholds]
+            cells += [
+                fmt(agg[v].get("realised_auroc_within_class")),
+                fmt(agg[v].get("realised_auroc_within_class_pairs")),
+            ]
+            body.append([name, *cells])
+        out += [md_table(head, body), ""]
+    return out
 
 
 def expected_figure(result: dict[str, Any]) -> bytes:

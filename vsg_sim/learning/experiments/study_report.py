@@ -7,8 +7,16 @@ from typing import Any
 
 import numpy as np
 
+from vsg_sim.learning.concordance import WEIGHTINGS
 from vsg_sim.learning.embedding import VARIABILITIES
-from vsg_sim.learning.expected import BOOTSTRAP_METRICS, difference_interval, headline
+from vsg_sim.learning.expected import (
+    BOOTSTRAP_METRICS,
+    WITHIN_THRESHOLDS,
+    classes_key,
+    difference_interval,
+    headline,
+    within_key,
+)
 from vsg_sim.learning.experiments.figures import figure_png
 from vsg_sim.learning.experiments.tables import fmt, summarize
 
@@ -21,6 +29,12 @@ EXPECTED_KEYS: tuple[str, ...] = (
     "realised_auroc",
     "realised_auroc_within_class",
 )
+#: The within-class sensitivity of an expected report (weighting x inclusion threshold, and the
+#: realised within-class AUROC weighted by pairs), aggregated over seeds beside them.
+SENSITIVITY_KEYS: tuple[str, ...] = (
+    *(within_key(w, t) for w in WEIGHTINGS for t in WITHIN_THRESHOLDS),
+    "realised_auroc_within_class_pairs",
+)
 SHORT = {
     "auroc": "E[AUROC]",
     "auroc_within_class": "E[within]",
@@ -32,13 +46,16 @@ SHORT = {
 
 
 def aggregate(reports: Sequence[Mapping[str, Mapping[str, float]]]) -> dict[str, Any]:
-    """Per variability and :data:`EXPECTED_KEYS`: mean / std over the seeds' reports."""
+    """Per variability and :data:`EXPECTED_KEYS` (and :data:`SENSITIVITY_KEYS`, where the
+    reports have them): mean / std over the seeds' reports, and the class counts."""
+    counts = ["classes_within", "classes", "count", *(classes_key(t) for t in WITHIN_THRESHOLDS)]
     return {
-        v: {k: summarize([r[v][k] for r in reports]) for k in EXPECTED_KEYS}
-        | {
-            "classes_within": int(reports[0][v]["classes_within"]),
-            "count": int(reports[0][v]["count"]),
+        v: {
+            k: summarize([r[v][k] for r in reports])
+            for k in (*EXPECTED_KEYS, *SENSITIVITY_KEYS)
+            if k in reports[0][v]
         }
+        | {k: int(reports[0][v][k]) for k in counts if k in reports[0][v]}
         for v in VARIABILITIES
     }
 
@@ -48,25 +65,39 @@ def seed_differences(
     reports_b: Sequence[Mapping[str, Any]],
     reps_a: Sequence[Mapping[str, Any]],
     reps_b: Sequence[Mapping[str, Any]],
-) -> dict[str, dict[str, dict[str, float]]]:
+    jack_a: Sequence[Mapping[str, Any]] | None = None,
+    jack_b: Sequence[Mapping[str, Any]] | None = None,
+) -> dict[str, dict[str, dict[str, Any]]]:
     """a - b per variability and :data:`BOOTSTRAP_METRICS`: the seed-mean difference of the
-    full-test-set values with the 95% interval of the seed-mean replicate difference. ``b``
-    may have one seed (a reference predictor): it is used for every seed of ``a``."""
-    out: dict[str, dict[str, dict[str, float]]] = {}
+    full-test-set values with the 95% interval of the seed-mean replicate difference (BCa with
+    the seeds' jackknife values ``jack_a`` / ``jack_b``, else percentile;
+    :func:`vsg_sim.learning.expected.difference_interval`). ``b`` may have one seed (a
+    reference predictor): it is used for every seed of ``a``."""
+    if (jack_a is None) != (jack_b is None):
+        raise ValueError("give the jackknife values of both sides or of neither")
+    out: dict[str, dict[str, dict[str, Any]]] = {}
     for v in VARIABILITIES:
         out[v] = {}
         for m in BOOTSTRAP_METRICS:
             pa = np.mean([headline(r, v, m) for r in reports_a])
             pb = np.mean([headline(r, v, m) for r in reports_b])
+            jack = (
+                None
+                if jack_a is None or jack_b is None
+                else ([r[v][m] for r in jack_a], [r[v][m] for r in jack_b])
+            )
             out[v][m] = difference_interval(
-                [r[v][m] for r in reps_a], [r[v][m] for r in reps_b], float(pa - pb)
+                [r[v][m] for r in reps_a],
+                [r[v][m] for r in reps_b],
+                float(pa - pb),
+                jackknife=jack,
             )
     return out
 
 
-def cell_diff(c: Mapping[str, float] | None) -> str:
+def cell_diff(c: Mapping[str, Any] | None) -> str:
     """``+0.012 [+0.004, +0.020]`` (``-`` when undefined)."""
-    if c is None or c.get("low") is None or not np.isfinite(c["low"]):
+    if c is None or c.get("low") is None or not np.isfinite(c["low"]) or c.get("high") is None:
         return "-"
     star = " *" if c["low"] > 0 or c["high"] < 0 else ""
     return f"{c['diff']:+.3f} [{c['low']:+.3f}, {c['high']:+.3f}]{star}"
