@@ -36,6 +36,12 @@ def test_expected_table_and_its_resume(synthetic_root: Path, tmp_path: Path) -> 
         "mlp", "class_prior", "ideal_class_prior", "activity_blind_oracle", "bayes_oracle"
     }  # fmt: skip
     assert list(res["differences"]) == ["mlp - class_prior"]
+    cell = res["differences"]["mlp - class_prior"]["position"]["expected_auroc"]
+    assert (cell["method"], cell["unit"], cell["replicates"]) == ("BCa", "scene", 20)
+    assert cell["clusters"] == res["scenes"] == res["interval"]["clusters"]
+    assert "auroc_within_class_pairs_t0.25" in res["rows"]["mlp"]["position"]
+    md = (tmp_path / "a" / "expected.md").read_text()
+    assert "| row | **E entries t=0** |" in md and "E pairs t=0.5" in md and "BCa" in md
     for v in ("state", "position", "instance"):
         oracle, prior = res["rows"]["bayes_oracle"][v], res["rows"]["class_prior"][v]
         assert oracle["brier"]["mean"] <= prior["brier"]["mean"]
