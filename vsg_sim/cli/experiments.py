@@ -8,6 +8,7 @@ Example::
     python -m vsg_sim.experiments --table expected --out DIR   # expected metrics, intervals
     python -m vsg_sim.experiments --table futures --out DIR    # learning curve over K futures
     python -m vsg_sim.experiments --table context --out DIR    # factor worth, dose-response
+    python -m vsg_sim.experiments --tables 1 --data-seeds 0,1,2 --out DIR  # over data sets
 
 What each table holds and how it is scored: :mod:`vsg_sim.learning.experiments` (the studies:
 ``expected_study``, ``futures_study``, ``context_study``). ``--quick`` (the < 10 minute budget
@@ -17,6 +18,15 @@ Every run is journalled in ``--out`` as it finishes (the paper's tables and each
 their own journal and manifest, so they can share one folder): ``--resume`` continues an
 interrupted run with the same options, ``--restart`` discards it; the outputs appear as one
 set. Expected errors print one line and exit 2.
+
+Split discipline: the studies compare settings, so they score on the VALIDATION split by
+default; ``--split test`` reads test, for the final row only (a note says so). The paper's
+Tables I-IV score on test, as the paper did (``--split validation`` to choose, e.g., a tau
+first). Every results JSON records ``split`` and ``selected_on`` (:mod:`vsg_sim.learning.selection`).
+
+``--data-seeds 0,1,2`` replicates the paper's tables (``--tables 1``: Table I only) over the
+default synthetic sets generated with those seeds, every (data seed, training seed) a task of
+one journalled run (:mod:`vsg_sim.learning.experiments.replication`).
 """
 
 from __future__ import annotations
@@ -66,6 +76,7 @@ from vsg_sim.learning.experiments.studies import (
     load_study_data,
 )
 from vsg_sim.learning.models import model_class
+from vsg_sim.learning.selection import SCORED_SPLITS, final_row_note
 from vsg_sim.learning.training import PAIR_SETS, TrainConfig
 from vsg_sim.runtime import make_executor
 
@@ -103,16 +114,18 @@ def _study_default(name: str) -> Any:
     return field_default(StudyPlan, name)
 
 
-def parse_seeds(text: str) -> tuple[int, ...]:
+def parse_seeds(text: str, flag: str = "--seeds") -> tuple[int, ...]:
     """``"0,1,2"`` -> ``(0, 1, 2)``; raises ValueError on anything else or duplicates."""
     try:
         seeds = tuple(int(s) for s in text.split(",") if s.strip())
     except ValueError:
-        raise ValueError(f"--seeds expects comma-separated integers, got {text!r}") from None
+        raise ValueError(f"{flag} expects comma-separated integers, got {text!r}") from None
     if not seeds:
-        raise ValueError("--seeds needs at least one seed")
+        raise ValueError(f"{flag} needs at least one seed")
     if len(set(seeds)) != len(seeds):
-        raise ValueError(f"--seeds has duplicates: {text!r}")
+        raise ValueError(f"{flag} has duplicates: {text!r}")
+    if any(s < 0 for s in seeds):
+        raise ValueError(f"{flag} seeds must be >= 0, got {text!r}")
     return seeds
 
 
@@ -195,6 +208,7 @@ def study_plan_from_args(args: argparse.Namespace) -> StudyPlan:
         pairs=args.pairs,
         edge_relations=args.edge_relations,
         expected=expected,
+        split=args.split if args.split is not None else _study_default("split"),
         quick=quick,
     )
 
@@ -237,6 +251,7 @@ def plan_from_args(args: argparse.Namespace) -> Plan:
         epochs=epochs,
         patience=patience,
         max_train_pairs=max_pairs,
+        split=args.split if args.split is not None else _plan_default("split"),
         quick=quick,
     )
 
@@ -269,6 +284,19 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
         help=f"Table I models, comma-separated ({','.join(_plan_default('models'))})",
     )
     p.add_argument("--tables", default=tables, help=f"which paper tables ({tables})")
+    p.add_argument(
+        "--split",
+        default=None,
+        choices=SCORED_SPLITS,
+        help=f"split scored: studies {_study_default('split')} (they compare settings), "
+        f"Tables I-IV {_plan_default('split')} (as the paper); test is for the final row only",
+    )
+    p.add_argument(
+        "--data-seeds",
+        default=None,
+        help="replicate the paper's tables over the default synthetic sets of these data "
+        "seeds, e.g. 0,1,2 (one journalled run; not with --data or --table)",
+    )
     p.add_argument(
         "--table",
         default=None,
@@ -367,6 +395,11 @@ def run_study(args: argparse.Namespace) -> int:
     from vsg_sim.data.taxonomy import default_taxonomy
     from vsg_sim.synth import resolve_data_root
 
+    if args.data_seeds is not None:
+        raise ValueError(
+            f"--data-seeds replicates the paper's tables; --table {args.table} runs on one data "
+            "set (--data)"
+        )
     if args.executor != "local":
         # The studies share one in-memory data set per data set root; they run in this process.
         raise ValueError(
@@ -398,8 +431,11 @@ def run_study(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(msg, file=sys.stderr, flush=True)
 
-    data = load_study_data(root, load_dataset(root, taxonomy), taxonomy)
-    log(f"data {root}: {len(data.dataset)} scenes, {len(data.keys)} test reference pairs")
+    data = load_study_data(root, load_dataset(root, taxonomy), taxonomy, plan.split)
+    log(f"data {root}: {len(data.dataset)} scenes, {len(data.keys)} {plan.split} reference pairs")
+    note = final_row_note(plan.split)
+    if note:
+        print(note, file=sys.stderr, flush=True)
     how = StudyRun(out, not args.no_progress, log, args.resume, args.restart)
     if args.table == "expected":
         res = run_expected_study(data, plan, how, models)
@@ -412,9 +448,55 @@ def run_study(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_replicated(args: argparse.Namespace) -> int:
+    """``--data-seeds``: the paper's tables on the default synthetic set of every data seed."""
+    from vsg_sim.data.taxonomy import default_taxonomy
+    from vsg_sim.learning.experiments.replication import run_replicated_experiments
+    from vsg_sim.synth import default_dataset_root
+
+    if args.data is not None:
+        raise ValueError("--data-seeds generates its data sets; leave out --data")
+    data_seeds = parse_seeds(args.data_seeds, "--data-seeds")
+    plan = plan_from_args(args)
+    executor = make_executor(executor_config_from_args(args))
+    out = check_writable_dir(args.out)
+    torch.set_num_threads(args.threads)
+    t0 = time.perf_counter()
+
+    def log(msg: str) -> None:
+        if not args.quiet:
+            print(msg, file=sys.stderr, flush=True)
+
+    roots = {}
+    for seed in data_seeds:
+        log(f"data seed {seed}: the default synthetic set (generated on first use)")
+        roots[seed] = default_dataset_root(seed)
+    command = " ".join(["python -m vsg_sim.experiments", *args.argv])
+    plan = replace(
+        plan, extra={"data": {str(s): str(r) for s, r in roots.items()}, "command": command}
+    )
+    doc = run_replicated_experiments(
+        roots,
+        default_taxonomy(),
+        plan,
+        out,
+        progress=not args.no_progress,
+        log=log,
+        executor=executor,
+        threads=args.threads,
+        resume=args.resume,
+        restart=args.restart,
+    )
+    print(doc["markdown"])
+    print(f"wrote {out} in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     if args.table is not None:
         return run_study(args)
+    if args.data_seeds is not None:
+        return run_replicated(args)
     from vsg_sim.data.reader import load_dataset
     from vsg_sim.data.taxonomy import default_taxonomy
     from vsg_sim.learning.evaluation import load_truth
@@ -438,6 +520,9 @@ def run(args: argparse.Namespace) -> int:
             print(msg, file=sys.stderr, flush=True)
 
     log(f"data {root}: {len(dataset)} scenes, loaded in {time.perf_counter() - t0:.1f} s")
+    note = final_row_note(plan.split)
+    if note:
+        log(f"{note} (Tables I-IV read test, as the paper did)")
     results = run_experiments(
         dataset,
         taxonomy,

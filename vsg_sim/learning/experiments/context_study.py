@@ -3,8 +3,9 @@
 * **Factor worth**: on the default set, the activity-blind oracle with one context factor of
   the generator switched off (:data:`vsg_sim.synth.CONTEXT_FACTORS`; the per-class scales
   solved again, so the marginals stay) scored with the expected metrics against the TRUE
-  probabilities on the test reference -> rescan pairs; the drop from the full blind oracle is
-  what that factor is worth to a model that sees the graph.
+  probabilities on the reference -> rescan pairs of the study's split (validation by default,
+  ``--split test`` for the final row); the drop from the full blind oracle is what that factor
+  is worth to a model that sees the graph.
 * **Dose-response**: synthetic sets generated at context strengths ``s`` (0: class rates only,
   1: the default, 2: every factor squared; :attr:`vsg_sim.synth.SynthConfig.context_strength`;
   cached per config) with DeltaVSG, the MLP, the LayoutTransformer and the class prior trained
@@ -53,7 +54,7 @@ OUTPUTS = ("context.json", "context.md", "context.png")
 
 def factor_worth(data: StudyData, plan: StudyPlan) -> list[tuple[str, dict[str, Any]]]:
     """(row label, aggregated expected report) of the blind oracle with and without each
-    context factor, on ``data``'s test rows."""
+    context factor, on ``data``'s rows (the scored split)."""
     from vsg_sim.synth import CONTEXT_FACTORS
 
     rows = [
@@ -145,8 +146,10 @@ def _dose_entry(
 def _write(
     out: Path, default: StudyData, plan: StudyPlan, dose: list[dict[str, Any]]
 ) -> dict[str, Any]:
+    candidates = [f"{m} s={d['strength']:g}" for d in dose for m in d["rows"]]
     result = {
         "table": "context",
+        **plan.provenance(default, candidates),
         "data": plan.extra.get("data"),
         "command": plan.extra.get("command"),
         "setting": plan.setting(),
@@ -211,7 +214,8 @@ def context_markdown(result: dict[str, Any]) -> str:
                 "",
                 "What each context factor of the generator is worth: the activity-blind oracle with "
                 "that factor switched off (class scales re-solved), expected metrics against the "
-                "true probabilities on the test reference -> rescan pairs of the default set.",
+                f"true probabilities on the {result['split']} reference -> rescan pairs of the "
+                "default set.",
                 "",
                 metric_table(worth_rows, ("auroc", "auroc_within_class")),
                 "",

@@ -1,8 +1,8 @@
 """``experiments --table expected``: every model under the expected metrics, with paired intervals.
 
 The Table I models are trained at the study's setting (:class:`StudyPlan`, default: the best
-futures setting) for every seed and scored on the test reference -> rescan pairs of the
-default synthetic set: expected pooled and within-class AUROC, expected log-loss and Brier
+futures setting) for every seed and scored on the reference -> rescan pairs of the study's
+split (validation by default; ``--split test`` for the final row) of the default synthetic set: expected pooled and within-class AUROC, expected log-loss and Brier
 (mean +- std over the seeds), the realised-label AUROCs beside them, and the reference rows
 (ideal class prior, activity-blind oracle, Bayes oracle). Differences model - class prior,
 model - MLP and model - DeltaVSG come with the 95% paired scene-bootstrap interval of the
@@ -99,6 +99,7 @@ def _write(
         diffs[f"{a} - {b}"] = seed_differences(reports[a], reports[b], reps[a], reps[b])
     result = {
         "table": "expected",
+        **plan.provenance(data, list(rows_json)),
         "data": plan.extra.get("data"),
         "command": plan.extra.get("command"),
         "setting": plan.setting(),
@@ -141,9 +142,10 @@ def comparisons(models: Sequence[str]) -> list[tuple[str, str]]:
 def expected_markdown(result: dict[str, Any]) -> str:
     rows = [(name, agg) for name, agg in result["rows"].items()]
     parts = [
-        "### Expected metrics (test reference -> rescan pairs)",
+        f"### Expected metrics ({result['split']} reference -> rescan pairs)",
         "",
-        f"Setting: {result['setting']}. {result['pairs']} pairs of {result['scenes']} test "
+        f"Setting: {result['setting']}. {result['pairs']} pairs of {result['scenes']} "
+        f"{result['split']} "
         f"scenes; expected metrics against the generator's true probabilities "
         f"({result['expected']['draws']} seeded outcome draws), mean ± std over the training "
         "seeds; the reference rows read the ground truth. Command: "
@@ -155,7 +157,8 @@ def expected_markdown(result: dict[str, Any]) -> str:
         "",
         metric_table(rows, ("realised_auroc", "realised_auroc_within_class", "brier")),
         "",
-        "Differences (seed-mean difference on the full test set, 95% paired scene-bootstrap "
+        f"Differences (seed-mean difference on the full {result['split']} set, 95% paired "
+        "scene-bootstrap "
         f"interval, {result['expected']['bootstrap']} replicates; * excludes zero):",
         "",
     ]
@@ -195,5 +198,6 @@ def expected_figure(result: dict[str, Any]) -> bytes:
         for v in VARIABILITIES
     ]
     return figure(
-        panels, "Expected metrics, test reference -> rescan pairs (mean ± std over seeds)"
+        panels,
+        f"Expected metrics, {result['split']} reference -> rescan pairs (mean ± std over seeds)",
     )

@@ -3,9 +3,12 @@
 DeltaVSG, the MLP and the class prior are trained with K = 1, 2, 4, 8, 16, ... labels per
 training reference -> rescan pair (the written one and K - 1 futures of the change process,
 :mod:`vsg_sim.learning.sampled_outcomes`), everything else at the study's setting, for every seed, and
-scored with the expected metrics on the test reference -> rescan pairs; beside them the
-training time (wall, including building the graphs and calibration) and the peak RSS of the
-run (module :mod:`vsg_sim.learning.experiments.studies`).
+scored with the expected metrics on the reference -> rescan pairs of the study's split
+(validation by default: the study chooses K; ``--split test`` for the final row); beside them
+the training time (wall, including building the graphs and calibration) and the peak RSS of
+the run (module :mod:`vsg_sim.learning.experiments.studies`). ``best`` names, per model, the K
+with the highest expected pooled AUROC averaged over the variabilities (the selection; made on
+validation when the study is scored there).
 """
 
 from __future__ import annotations
@@ -86,6 +89,8 @@ def _write(
     blind = aggregate([expected_report(data.references[BLIND_ORACLE], data.rows, plan.expected)])
     result = {
         "table": "futures",
+        **plan.provenance(data, [f"{r['model']} K={r['futures']}" for r in rows]),
+        "best": best_futures(rows),
         "data": plan.extra.get("data"),
         "command": plan.extra.get("command"),
         "setting": plan.setting().replace(
@@ -105,6 +110,24 @@ def _write(
     return result
 
 
+def best_futures(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Per model: the K whose expected pooled AUROC, averaged over the variabilities (seed
+    means), is the highest, with that figure (models without a defined figure are left out)."""
+
+    def score(row: dict[str, Any]) -> float | None:
+        vals = [row[v]["auroc"]["mean"] for v in VARIABILITIES]
+        return None if any(x is None for x in vals) else float(np.mean(vals))
+
+    out: dict[str, dict[str, Any]] = {}
+    for model in dict.fromkeys(r["model"] for r in rows):
+        scored = [(score(r), int(r["futures"])) for r in rows if r["model"] == model]
+        ok = [(sc, k) for sc, k in scored if sc is not None]
+        if ok:
+            sc, k = max(ok, key=lambda t: (t[0], -t[1]))  # ties: the smaller K
+            out[model] = {"futures": k, "mean_expected_auroc": sc}
+    return out
+
+
 def _time(agg: dict[str, Any]) -> list[str]:
     s, m = agg["seconds"], agg["peak_rss_mb"]
     return [
@@ -121,8 +144,9 @@ def futures_markdown(result: dict[str, Any]) -> str:
             [
                 "### Learning curve over the number of futures K",
                 "",
-                f"Setting: {result['setting']}. Expected metrics on the test reference -> "
-                "rescan pairs, mean ± std over the seeds; train s = wall seconds of training "
+                f"Setting: {result['setting']}. Expected metrics on the {result['split']} "
+                "reference -> rescan pairs, mean ± std over the seeds; train s = wall seconds "
+                "of training "
                 "(graphs, epochs, calibration) on the shared 2-core machine; peak RSS (MB) of "
                 f"the run, data set included. Command: `{result['command']}`",
                 "",
@@ -131,6 +155,11 @@ def futures_markdown(result: dict[str, Any]) -> str:
                     ("auroc", "auroc_within_class"),
                     extra=("train s", "peak RSS MB"),
                 ),
+                "",
+                "Best K per model (highest E[AUROC] averaged over the variabilities, chosen on "
+                f"the {result['split']} split): "
+                + (", ".join(f"{m} K={b['futures']}" for m, b in result["best"].items()) or "-")
+                + ".",
             ]
         )
         + "\n"
@@ -164,4 +193,4 @@ def futures_figure(result: dict[str, Any]) -> bytes:
         for k in ("auroc", "auroc_within_class")
         for v in VARIABILITIES
     ]
-    return figure(panels, "Training on K futures (test reference -> rescan pairs)")
+    return figure(panels, f"Training on K futures ({result['split']} reference -> rescan pairs)")

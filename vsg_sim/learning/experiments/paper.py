@@ -77,9 +77,9 @@ def run_experiments(
     t0 = time.perf_counter()
     tables = build_tables(plan)
     configs, names = distinct_configs(tables)
-    tasks = plan_tasks(plan, configs, names, truth)
+    tasks = plan_tasks(plan, configs, names, truth is not None)
     runner = executor if executor is not None else LocalExecutor()
-    context = RunContext(dataset, taxonomy, truth, plan.max_train_pairs, threads)
+    context = RunContext(dataset, taxonomy, truth, plan.max_train_pairs, threads, plan.split)
     config_hash, options = fingerprint(
         {
             "tasks": [TASK_CODEC.task_to_json(t) for t in tasks],
@@ -89,6 +89,7 @@ def run_experiments(
             "truth": truth is not None,
             "max_train_pairs": plan.max_train_pairs,
             "threads": threads,
+            "split": plan.split,
         }
     )
     outputs = [f"{t.key}.{ext}" for t in tables for ext in ("json", "md")] + list(FIXED_OUTPUTS)
@@ -136,7 +137,7 @@ def _run_line(task: RunTask, outcome: RunOutcome) -> str:
     cfg = task.config
     return (
         f"{cfg.model} [{task.label}] seed {cfg.seed}: {outcome.epochs_run} epochs in "
-        f"{outcome.seconds:.1f} s, test AUROC "
+        f"{outcome.seconds:.1f} s, AUROC "
         + ", ".join(f"{v} {outcome.report[v]['auroc']:.3f}" for v in VARIABILITIES)
     )
 
@@ -171,7 +172,8 @@ def write_outputs(
     header = (
         "# Experiments\n\n"
         f"Data: {plan.extra.get('data', '?')}; seeds {list(plan.seeds)}; "
-        f"{'quick' if plan.quick else 'full'} budget. "
+        f"{'quick' if plan.quick else 'full'} budget; scored on the {plan.split} split, each "
+        "run's epoch, calibration and thresholds chosen on validation. "
         f"Command: `{plan.extra.get('command', '')}`\n"
     )
     markdown = header + "\n" + "\n".join(md_parts)
@@ -179,6 +181,10 @@ def write_outputs(
     return {
         "data": plan.extra.get("data"),
         "command": plan.extra.get("command"),
+        "split": plan.split,
+        "selected_on": "validation",
+        "selection": "each run's epoch, calibration and thresholds on the validation split "
+        "(per row: selected_on, selection); nothing is chosen between rows",
         "seeds": list(plan.seeds),
         "quick": plan.quick,
         "epochs": plan.epochs,
@@ -220,7 +226,9 @@ def write_figures(
     if pr_ok:
         atomic_write_bytes(
             out / "pr_curves.png",
-            plot_pr_curves(pr_ok, f"Test PR curves, all ordered pairs (seed {first})"),
+            plot_pr_curves(
+                pr_ok, f"{plan.split.capitalize()} PR curves, all ordered pairs (seed {first})"
+            ),
         )
         figures.append("pr_curves.png")
     rel: dict[str, Predictions] = {}
@@ -240,7 +248,7 @@ def write_figures(
         where = "reference -> rescan" if synthetic else "all ordered"
         atomic_write_bytes(
             out / "reliability.png",
-            plot_reliability(rel, f"Reliability, test {where} pairs (seed {first})"),
+            plot_reliability(rel, f"Reliability, {plan.split} {where} pairs (seed {first})"),
         )
         figures.append("reliability.png")
     return figures
@@ -250,7 +258,7 @@ def plan_tasks(
     plan: Plan,
     configs: dict[str, TrainConfig],
     names: dict[str, str],
-    truth: TruthMapping | None,
+    synthetic: bool,
 ) -> list[RunTask]:
     """One task per (distinct configuration, seed), seeds outer; the first task of each seed
     also scores the Bayes oracle (Table I on synthetic data); the first seed's runs with the
@@ -261,6 +269,6 @@ def plan_tasks(
         for i, key in enumerate(configs):
             cfg = replace(configs[key], seed=seed)
             keep = seed == first and cfg.embedding == EmbeddingConfig()
-            with_oracle = i == 0 and truth is not None and "table1" in plan.tables
+            with_oracle = i == 0 and synthetic and "table1" in plan.tables
             tasks.append(RunTask(key, names[key], cfg, keep, with_oracle))
     return tasks

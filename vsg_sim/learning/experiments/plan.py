@@ -9,6 +9,7 @@ from typing import Any
 
 from vsg_sim.data.taxonomy import GROUP_LEVELS
 from vsg_sim.learning.embedding import TAU_PERCENTILES, EmbeddingConfig
+from vsg_sim.learning.selection import check_split
 from vsg_sim.learning.training import TrainConfig
 
 #: The learned and non-learned models of Table I (the oracle row is added on synthetic data).
@@ -87,6 +88,10 @@ class Plan:
         tables: keys of the tables to produce (``table1`` ... ``table4``).
         epochs, patience: passed to every :class:`TrainConfig`.
         max_train_pairs: cap on the training pairs (``None``: all).
+        split: the split every run is scored on: ``"test"`` (default: the paper's tables,
+            which compare the paper's models as the paper did; each row's epoch, calibration
+            and thresholds are chosen on validation) or ``"validation"`` (to choose, e.g. a
+            tau or taxonomy of Tables II-IV, before reading test once).
         quick: the ``--quick`` budget was chosen (recorded in the outputs).
     """
 
@@ -97,8 +102,12 @@ class Plan:
     epochs: int = _BASE.epochs
     patience: int = _BASE.patience
     max_train_pairs: int | None = None
+    split: str = "test"
     quick: bool = False
     extra: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        check_split(self.split, "Plan.split")
 
     def base(self, model: str = "deltavsg", **embedding: Any) -> TrainConfig:
         """The library-default config for ``model`` with this plan's budget (seed 0)."""
@@ -115,7 +124,11 @@ def build_tables(plan: Plan) -> list[Table]:
             Row(m, None, "skipped (--quick)" if plan.quick else "skipped") for m in plan.skipped
         ]
         out.append(
-            Table("table1", "Table I: models (test split, all ordered scan pairs)", tuple(rows))
+            Table(
+                "table1",
+                f"Table I: models ({plan.split} split, all ordered scan pairs)",
+                tuple(rows),
+            )
         )
     if "table2" in plan.tables:
         rows = [

@@ -1,4 +1,10 @@
-"""Training and scoring one configuration (one seed), and the Bayes oracle's row."""
+"""Training and scoring one configuration (one seed), and the Bayes oracle's row.
+
+A run is scored on one split (the paper's tables: test) and carries, beside its metrics, a
+95% scene-bootstrap interval of its AUROC per variability (:func:`auroc_intervals`: scenes
+resampled with replacement, every entry of a drawn scene counted as often as the scene was
+drawn, percentile interval; seeded, so every model of a run gets the same draws).
+"""
 
 from __future__ import annotations
 
@@ -11,7 +17,9 @@ import torch
 
 from vsg_sim.data.scene import Dataset
 from vsg_sim.data.taxonomy import Taxonomy
-from vsg_sim.learning.dataset import TruthMapping, scene_graphs
+from vsg_sim.learning.concordance import concordance, pooled_auroc, rank_index
+from vsg_sim.learning.dataset import PairKey, TruthMapping, scene_graphs
+from vsg_sim.learning.embedding import VARIABILITIES
 from vsg_sim.learning.experiments.plan import ORACLE
 from vsg_sim.learning.inference import predict_graphs
 from vsg_sim.learning.metrics import Predictions, choose_thresholds, report
@@ -32,6 +40,9 @@ class RunOutcome:
     tau_m: float
     predictions: Predictions | None = None
     reference_predictions: Predictions | None = None
+    #: variability -> the 95% scene-bootstrap interval of the AUROC (all pairs; ``None``:
+    #: not computed, e.g. a journal of an earlier version)
+    auroc_ci95: dict[str, list[float | None]] | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The journal form (reports as JSON, prediction arrays exactly)."""
@@ -72,6 +83,52 @@ def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
 
 
+#: Scene-bootstrap replicates of :func:`auroc_intervals` and their seed.
+BOOTSTRAP_REPLICATES = 1000
+BOOTSTRAP_SEED = 0
+
+
+def auroc_intervals(
+    preds: Predictions,
+    keys: list[PairKey],
+    replicates: int = BOOTSTRAP_REPLICATES,
+    seed: int = BOOTSTRAP_SEED,
+) -> dict[str, list[float | None]]:
+    """Per variability: the 95% percentile interval of the AUROC of ``preds`` over scene
+    bootstrap replicates (``keys[g]`` is the pair of graph ``g``; ``preds.graph`` maps every
+    row to its graph). ``[None, None]`` where it is undefined (one scene, or no replicate
+    with both outcomes)."""
+    if preds.graph is None:
+        raise ValueError("auroc_intervals needs predictions with graph indices")
+    scene_names = sorted({k.scene_id for k in keys})
+    index = {name: i for i, name in enumerate(scene_names)}
+    graph_scene = np.array([index[k.scene_id] for k in keys], dtype=np.int64)
+    rng = np.random.default_rng(seed)
+    n = len(scene_names)
+    mult = rng.multinomial(n, np.full(n, 1.0 / n), replicates).astype(np.float64) if n else None
+    out: dict[str, list[float | None]] = {}
+    for k, var in enumerate(VARIABILITIES):
+        m = preds.mask[:, k]
+        if mult is None or n < 2 or not m.any():
+            out[var] = [None, None]
+            continue
+        y = preds.y[m, k].astype(np.float64)
+        scenes = graph_scene[preds.graph[m]]
+        ranks = rank_index(preds.prob[m, k])
+        values = []
+        for b0 in range(0, replicates, 200):
+            w = mult[b0 : b0 + 200][:, scenes]
+            values.append(pooled_auroc(*concordance(ranks, w * y, w * (1.0 - y))))
+        vals = np.concatenate(values)
+        vals = vals[np.isfinite(vals)]
+        out[var] = (
+            [float(np.percentile(vals, 2.5)), float(np.percentile(vals, 97.5))]
+            if vals.size
+            else [None, None]
+        )
+    return out
+
+
 def run_one(
     dataset: Dataset,
     taxonomy: Taxonomy,
@@ -79,19 +136,21 @@ def run_one(
     truth: TruthMapping | None,
     max_train_pairs: int | None = None,
     keep_predictions: bool = False,
+    split: str = "test",
 ) -> tuple[RunOutcome, TrainResult]:
-    """Train ``config`` and score it on the test split (all pairs; reference pairs if ``truth``)."""
+    """Train ``config`` and score it on ``split`` (all pairs; reference pairs if ``truth``)."""
     seed_everything(config.seed)
     res = train(dataset, taxonomy, config, max_train_pairs=max_train_pairs)
     assert res.splits is not None
-    if not res.splits.test:
-        raise ValueError("the data set has no test scenes (3RScan type 'test') to score on")
-    graphs, _ = scene_graphs(res.splits.test, res.spec, config.labels)
+    scored = getattr(res.splits, split)
+    if not scored:
+        raise ValueError(f"the data set has no {split} scenes (3RScan type {split!r}) to score on")
+    graphs, keys = scene_graphs(scored, res.spec, config.labels)
     preds = predict_graphs(res.model, graphs)
     ref_preds = None
     ref_rep = None
     if truth is not None:
-        ref = reference_graphs(res, truth, "test")
+        ref = reference_graphs(res, truth, split)
         if ref:
             ref_preds = predict_graphs(res.model, ref)
             ref_rep = report(ref_preds, res.thresholds)
@@ -105,6 +164,7 @@ def run_one(
         tau_m=float(res.spec.tau_m),
         predictions=preds if keep_predictions else None,
         reference_predictions=ref_preds if keep_predictions else None,
+        auroc_ci95=auroc_intervals(preds, keys),
     )
     return outcome, res
 
@@ -116,10 +176,10 @@ def reference_graphs(res: TrainResult, truth: TruthMapping, split: str) -> list[
     return [g for g in graphs if "p_true" in g]
 
 
-def oracle_outcome(res: TrainResult, truth: TruthMapping) -> RunOutcome | None:
-    """The Bayes oracle on the test reference -> rescan pairs of ``res``'s splits, with its
+def oracle_outcome(res: TrainResult, truth: TruthMapping, split: str = "test") -> RunOutcome | None:
+    """The Bayes oracle on the ``split`` reference -> rescan pairs of ``res``'s splits, with its
     thresholds chosen on the validation reference pairs (``None`` if no pair has the truth)."""
-    test = reference_graphs(res, truth, "test")
+    test = reference_graphs(res, truth, split)
     if not test:
         return None
     oracle = get_model(ORACLE)

@@ -2,10 +2,15 @@
 
 A study trains configurations (:class:`StudyPlan` sets the training setting) on a synthetic
 set and scores each run with the expected metrics of :mod:`vsg_sim.learning.expected` on the
-TEST reference -> rescan pairs, the written real-format split (futures only ever label
-training and validation pairs). :class:`StudyData` holds one loaded set with its test rows and
-the reference predictors (ideal class prior, activity-blind oracle, Bayes oracle); every run
-(:func:`score_run`) records its (M, 3) test scores, training time and peak RSS. A study plans
+reference -> rescan pairs of ONE split, ``StudyPlan.split``: the VALIDATION split by default
+(a study compares settings, and choices are made on validation), the test split only with an
+explicit ``--split test``, for the final row. Training never sees test scenes; it uses the
+validation scenes for early stopping, calibration and thresholds (futures label training and
+validation pairs), so validation scores are a fair criterion to select between candidates but
+slightly optimistic for each (:mod:`vsg_sim.learning.selection`). :class:`StudyData` holds
+one loaded set with the rows of the scored split and the reference predictors (ideal class
+prior, activity-blind oracle, Bayes oracle); every run (:func:`score_run`) records its (M, 3)
+scores on those rows, training time and peak RSS. A study plans
 all its runs as :class:`StudyTask` s and runs them once through the runtime
 (:func:`run_study`): each finished run is journalled in ``out/.study-TABLE-run/``, ``resume``
 continues an interrupted study (training is bit-identical on one torch thread, so a resumed
@@ -43,6 +48,12 @@ from vsg_sim.learning.oracles import (
     scores_on_graphs,
 )
 from vsg_sim.learning.sampled_outcomes import load_sampled_outcomes
+from vsg_sim.learning.selection import (
+    DEFAULT_SETTING,
+    check_split,
+    setting_record,
+    training_selection,
+)
 from vsg_sim.learning.training import TrainConfig, train
 from vsg_sim.runtime import (
     LocalExecutor,
@@ -60,10 +71,11 @@ from vsg_sim.synth import SampledOutcomes, load_ground_truth
 
 #: Bump when a change of the code changes the numbers a journalled run holds.
 STUDY_VERSION = 2
-#: The training setting the studies default to (measured best on seed 0, README).
-BEST_FUTURES = 64
-BEST_PAIRS = "reference"
-BEST_EDGE_RELATIONS = "both"
+#: The training setting the studies default to (:data:`vsg_sim.learning.selection.DEFAULT_SETTING`;
+#: where it was chosen: ``DEFAULT_SETTING_SELECTED_ON``).
+BEST_FUTURES: int = DEFAULT_SETTING["futures"]
+BEST_PAIRS: str = DEFAULT_SETTING["pairs"]
+BEST_EDGE_RELATIONS: str = DEFAULT_SETTING["edge_relations"]
 #: The reference predictors' row names.
 IDEAL_PRIOR = "ideal_class_prior"
 BLIND_ORACLE = "activity_blind_oracle"
@@ -82,6 +94,8 @@ class StudyPlan:
         pairs: training pairs, ``"reference"`` or ``"all"``.
         edge_relations: the embedding's ``edge_relations``.
         expected: Monte Carlo and bootstrap settings.
+        split: the split whose reference -> rescan pairs every run is scored on:
+            ``"validation"`` (default: to compare and choose) or ``"test"`` (the final row).
         quick: the ``--quick`` budget (recorded).
         extra: ``data`` / ``command`` for the outputs.
     """
@@ -93,12 +107,14 @@ class StudyPlan:
     pairs: str = BEST_PAIRS
     edge_relations: str = BEST_EDGE_RELATIONS
     expected: ExpectedConfig = field(default_factory=ExpectedConfig)
+    split: str = "validation"
     quick: bool = False
     extra: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not self.seeds:
             raise ValueError("StudyPlan.seeds needs at least one seed")
+        check_split(self.split, "StudyPlan.split")
         self.config("deltavsg", self.seeds[0])  # TrainConfig validates the setting
 
     def config(self, model: str, seed: int, futures: int | None = None) -> TrainConfig:
@@ -122,19 +138,39 @@ class StudyPlan:
             f"{self.patience}), seeds {list(self.seeds)}"
         )
 
+    def provenance(self, data: StudyData, candidates: Sequence[str]) -> dict[str, Any]:
+        """The fields every study document records: the scored split, what was chosen where
+        (``selected_on``: each run's epoch, calibration and thresholds, on validation), where
+        the training setting came from, and the candidates compared."""
+        return {
+            "split": data.split,
+            "selected_on": "validation",
+            "selection": training_selection(self.config("deltavsg", self.seeds[0])),
+            **setting_record(
+                {
+                    "futures": self.futures,
+                    "pairs": self.pairs,
+                    "edge_relations": self.edge_relations,
+                }
+            ),
+            "candidates": list(candidates),
+        }
+
 
 @dataclass
 class StudyData:
-    """One loaded synthetic set: test rows, reference predictors and futures per seed."""
+    """One loaded synthetic set: the scored split's rows, reference predictors and futures per
+    seed."""
 
     root: Path
     dataset: Dataset
     taxonomy: Taxonomy
     rows: TruthRows
     keys: list[PairKey]
-    graphs: list[Data]  # the test reference -> rescan graphs behind ``rows``
+    graphs: list[Data]  # the scored split's reference -> rescan graphs behind ``rows``
     references: dict[str, np.ndarray]
     config_text: str
+    split: str = "validation"
     _futures: dict[int, SampledOutcomes] = field(default_factory=dict)
 
     def futures(self, count: int, seed: int) -> SampledOutcomes:
@@ -149,20 +185,35 @@ class StudyData:
         return self._futures[seed]
 
 
-def load_study_data(root: Path, dataset: Dataset, taxonomy: Taxonomy) -> StudyData:
-    """The test rows and reference predictors of the synthetic set ``root`` (``dataset`` is
-    its loaded content)."""
+def load_study_data(
+    root: Path, dataset: Dataset, taxonomy: Taxonomy, split: str = "validation"
+) -> StudyData:
+    """The rows (reference -> rescan pairs of ``split``) and reference predictors of the
+    synthetic set ``root`` (``dataset`` is its loaded content).
+
+    Raises:
+        TrainingError: not a synthetic set, or no scenes of ``split`` (the validation rows
+            must be the data set's own validation scenes, the ones every run stops on).
+    """
     from vsg_sim.synth import CONFIG_FILE
 
+    check_split(split)
     try:
         config_text = (Path(root) / CONFIG_FILE).read_text(encoding="utf-8")
     except OSError as exc:
         raise TrainingError(f"{root}: the studies need a synthetic data set ({exc})") from None
     synth_truth = load_ground_truth(root)
     mapping = truth_mapping(synth_truth)
-    scenes = dataset.split("test")
+    scenes = dataset.split(split)  # type: ignore[arg-type]
     if not scenes:
-        raise TrainingError(f"{root}: no test scenes to score on")
+        raise TrainingError(
+            f"{root}: no {split} scenes (3RScan type {split!r}) to score on"
+            + (
+                "; pass --split test or a data set with validation scenes"
+                if split != "test"
+                else ""
+            )
+        )
     # any embedding will do: the rows only need labels, true probabilities and classes
     from vsg_sim.learning.embedding import fit_embedding
 
@@ -174,12 +225,14 @@ def load_study_data(root: Path, dataset: Dataset, taxonomy: Taxonomy) -> StudyDa
         BLIND_ORACLE: scores_on_graphs(graphs, keys, blind_oracle_scenes(root, taxonomy)),
         ORACLE: rows.p_true,
     }
-    return StudyData(Path(root), dataset, taxonomy, rows, keys, graphs, references, config_text)
+    return StudyData(
+        Path(root), dataset, taxonomy, rows, keys, graphs, references, config_text, split
+    )
 
 
 @dataclass(frozen=True)
 class RunScores:
-    """One trained run scored on the test reference -> rescan pairs."""
+    """One trained run scored on the study's rows (the scored split's reference pairs)."""
 
     scores: np.ndarray  # (M, 3) in the row order of StudyData.rows
     seconds: float
@@ -222,6 +275,7 @@ class StudyContext:
     def __init__(self, default: StudyData) -> None:
         self._data: dict[str, StudyData] = {str(default.root): default}
         self.taxonomy = default.taxonomy
+        self.split = default.split
 
     def data(self, root: str | Path) -> StudyData:
         """The study data of ``root`` (loaded on first use)."""
@@ -230,13 +284,13 @@ class StudyContext:
         key = str(root)
         if key not in self._data:
             self._data[key] = load_study_data(
-                Path(root), load_dataset(Path(root), self.taxonomy), self.taxonomy
+                Path(root), load_dataset(Path(root), self.taxonomy), self.taxonomy, self.split
             )
         return self._data[key]
 
 
 def score_run(context: StudyContext, task: StudyTask) -> RunScores:
-    """Train ``task``'s config on its data set and score it on the test rows."""
+    """Train ``task``'s config on its data set and score it on the rows of the scored split."""
     data = context.data(task.root)
     config = task.config
     seed_everything(config.seed)
@@ -246,10 +300,10 @@ def score_run(context: StudyContext, task: StudyTask) -> RunScores:
     res = train(data.dataset, data.taxonomy, config, futures=futures)
     assert res.splits is not None
     graphs, keys = scene_graphs(
-        res.splits.test, res.spec, config.labels, reference_source_only=True
+        getattr(res.splits, data.split), res.spec, config.labels, reference_source_only=True
     )
     if [(k.scene_id, k.target_id) for k in keys] != [(k.scene_id, k.target_id) for k in data.keys]:
-        raise TrainingError("the run's test pairs differ from the study's rows")
+        raise TrainingError(f"the run's {data.split} pairs differ from the study's rows")
     return RunScores(
         scores=predict_graphs(res.model, graphs).prob,
         seconds=time.perf_counter() - t0,
@@ -305,6 +359,7 @@ def run_study(
         {
             "study": table,
             "version": STUDY_VERSION,
+            "split": context.split,
             "tasks": [STUDY_CODEC.task_to_json(t) for t in tasks],
             "data": {r: json.loads(context.data(r).config_text) for r in roots},
         }

@@ -1,4 +1,9 @@
-"""Aggregation over seeds and the tables' JSON and Markdown."""
+"""Aggregation over seeds and the tables' JSON and Markdown.
+
+Every row records what was chosen for it and where (``selected_on``, ``selection``: the
+epoch, calibration and thresholds of each run, on validation; :mod:`vsg_sim.learning.selection`)
+and, per seed, the 95% scene-bootstrap interval of its AUROC (``auroc_ci95``).
+"""
 
 from __future__ import annotations
 
@@ -18,6 +23,7 @@ from vsg_sim.learning.experiments.plan import (
     config_key,
 )
 from vsg_sim.learning.experiments.runs import RunOutcome
+from vsg_sim.learning.selection import training_record
 from vsg_sim.learning.training import TrainConfig
 
 
@@ -72,9 +78,11 @@ def table_markdown(table_json: Mapping[str, Any]) -> str:
     """Title, note and the Markdown table(s) of one table."""
     parts = [f"### {table_json['title']}", "", table_json["note"], "", markdown_table(table_json)]
     if table_json.get("reference_rows"):
+        split = str(table_json.get("split", "test"))
         parts += [
             "",
-            "Test reference -> rescan pairs only (where the Bayes oracle is defined):",
+            f"{split.capitalize()} reference -> rescan pairs only (where the Bayes oracle is "
+            "defined):",
             "",
             markdown_table(table_json, "reference_rows"),
         ]
@@ -115,7 +123,9 @@ def row_json(
         "note": note,
         "model": config.model,
         "config": config.to_dict() | {"seed": None},
+        **training_record(config),
         "metrics": row_metrics(ok) if ok else None,
+        "auroc_ci95": None if reference else [o.auroc_ci95 for o in outcomes],
         "seconds": summarize([o.seconds for o in outcomes]),
         "epochs_run": [o.epochs_run for o in outcomes],
         "best_epoch": [o.best_epoch for o in outcomes],
@@ -140,11 +150,11 @@ def build_table_json(
             else []
         )
         rows.append(row_json(row.label, row.config, runs, row.note))
-        if table.key == "table1" and oracle and row.config is not None:
+        if table.key == "table1" and oracle and row.config is not None:  # reference pairs
             ref_rows.append(row_json(row.label, row.config, runs, row.note, reference=True))
     if table.key == "table1" and oracle:
         orc = [oracle[s] for s in plan.seeds if s in oracle]
-        note = "test reference -> rescan pairs only (the generator's true probabilities)"
+        note = f"{plan.split} reference -> rescan pairs only (the generator's true probabilities)"
         oracle_cfg = plan.base("bayes_oracle")
         rows.append(row_json(ORACLE, oracle_cfg, orc, note))
         ref_rows.append(row_json(ORACLE, oracle_cfg, orc, note, reference=True))
@@ -153,11 +163,13 @@ def build_table_json(
         "title": table.title,
         "note": budget_note(plan, len(plan.seeds))
         + (
-            f" The {ORACLE} row of the first table is scored on the test reference -> rescan "
-            "pairs only."
+            f" The {ORACLE} row of the first table is scored on the {plan.split} reference -> "
+            "rescan pairs only."
             if table.key == "table1" and oracle
             else ""
         ),
+        "split": plan.split,
+        "selected_on": "validation",
         "seeds": list(plan.seeds),
         "variabilities": list(VARIABILITIES),
         "columns": [m for m, _ in TABLE_METRICS],

@@ -7,11 +7,19 @@ runtime's executors run it in this process, in spawned local processes or as Ray
 context travels once; each task sets the torch thread count, and training seeds itself).
 :data:`TASK_CODEC` is the journal form of tasks and results, so that ``--resume`` continues
 an interrupted run (:func:`vsg_sim.runtime.run_journalled`).
+
+Replication over data sets (``--data-seeds``): a task also names its ``data_seed``, and the
+context holds the root of every data seed's synthetic set instead of one loaded data set;
+each worker process loads a data set when a task first needs it and keeps the last one
+(:class:`TaskContext`; the tasks are planned data seed by data seed, so each set is loaded
+about once per worker).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from vsg_sim.data.scene import Dataset
@@ -24,13 +32,22 @@ from vsg_sim.runtime import TaskCodec, Work
 
 @dataclass(frozen=True)
 class RunContext:
-    """What every task reads: the data set, its taxonomy, the ground truth, the budget."""
+    """What every task reads: the data set, its taxonomy, the ground truth, the budget.
 
-    dataset: Dataset
+    Attributes:
+        dataset, truth: the one data set and its ground truth (``dataset`` None: the tasks
+            name a data seed of ``roots``).
+        split: the split every run is scored on (``"test"``: the paper's tables).
+        roots: data seed -> data set root (replication over data sets).
+    """
+
+    dataset: Dataset | None
     taxonomy: Taxonomy
     truth: TruthMapping | None
     max_train_pairs: int | None
     threads: int = 1
+    split: str = "test"
+    roots: Mapping[int, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -43,6 +60,7 @@ class RunTask:
         config: the configuration with its seed.
         keep_predictions: keep the test predictions (for the figures).
         with_oracle: also score the Bayes oracle on this run's splits (once per seed).
+        data_seed: the data set of the run (replication; ``None``: the run's one data set).
     """
 
     key: str
@@ -50,11 +68,13 @@ class RunTask:
     config: TrainConfig
     keep_predictions: bool
     with_oracle: bool
+    data_seed: int | None = None
 
     @property
     def task_key(self) -> str:
-        """The task's key in the journal: configuration and seed."""
-        return f"{self.key}|seed={self.config.seed}"
+        """The task's key in the journal: configuration, seed (and data seed)."""
+        key = f"{self.key}|seed={self.config.seed}"
+        return key if self.data_seed is None else f"{key}|data={self.data_seed}"
 
 
 @dataclass
@@ -65,35 +85,64 @@ class TaskResult:
     oracle: RunOutcome | None
 
 
-def run_task(context: RunContext, task: RunTask) -> TaskResult:
+class TaskContext:
+    """A worker's view of the :class:`RunContext`: the one data set, or (replication) the
+    data set of the data seed a task names, loaded on first use; the last one is kept."""
+
+    def __init__(self, spec: RunContext) -> None:
+        self.spec = spec
+        self._seed: int | None = None
+        self._loaded: tuple[Dataset, TruthMapping | None] | None = None
+
+    def data(self, data_seed: int | None) -> tuple[Dataset, TruthMapping | None]:
+        """(data set, ground truth) of ``data_seed`` (``None``: the run's one data set)."""
+        if data_seed is None:
+            if self.spec.dataset is None:
+                raise ValueError("a task without a data seed in a replicated run")
+            return self.spec.dataset, self.spec.truth
+        if self._loaded is None or self._seed != data_seed:
+            from vsg_sim.data.reader import load_dataset
+            from vsg_sim.learning.evaluation import load_truth
+
+            if data_seed not in self.spec.roots:
+                raise ValueError(f"no data set root for data seed {data_seed}")
+            root = Path(self.spec.roots[data_seed])
+            self._loaded = None  # free the previous set before loading the next
+            self._loaded = (load_dataset(root, self.spec.taxonomy), load_truth(root))
+            self._seed = data_seed
+        return self._loaded
+
+
+def run_task(context: TaskContext, task: RunTask) -> TaskResult:
     """Train and score one configuration (and the oracle on its splits, if asked)."""
     import torch
 
-    torch.set_num_threads(context.threads)
+    spec = context.spec
+    torch.set_num_threads(spec.threads)
+    dataset, truth = context.data(task.data_seed)
     outcome, res = run_one(
-        context.dataset,
-        context.taxonomy,
+        dataset,
+        spec.taxonomy,
         task.config,
-        context.truth,
-        context.max_train_pairs,
+        truth,
+        spec.max_train_pairs,
         task.keep_predictions,
+        spec.split,
     )
     oracle = (
-        oracle_outcome(res, context.truth)
-        if task.with_oracle and context.truth is not None
-        else None
+        oracle_outcome(res, truth, spec.split) if task.with_oracle and truth is not None else None
     )
     return TaskResult(outcome, oracle)
 
 
-def same_context(context: RunContext) -> RunContext:
-    """The executor's set-up: the context is the spec (it holds the loaded data set)."""
-    return context
+def open_context(spec: RunContext) -> TaskContext:
+    """The executor's set-up, once per worker process."""
+    return TaskContext(spec)
 
 
-def run_work(context: RunContext) -> Work[RunContext, RunContext, RunTask, TaskResult]:
+def run_work(context: RunContext) -> Work[RunContext, TaskContext, RunTask, TaskResult]:
     """The tasks' :class:`~vsg_sim.runtime.Work`."""
-    return Work(context, same_context, run_task)
+    return Work(context, open_context, run_task)
 
 
 def _task_to_json(t: RunTask) -> dict[str, Any]:
@@ -103,7 +152,7 @@ def _task_to_json(t: RunTask) -> dict[str, Any]:
         "config": t.config.to_dict(),
         "keep_predictions": t.keep_predictions,
         "with_oracle": t.with_oracle,
-    }
+    } | ({} if t.data_seed is None else {"data_seed": t.data_seed})
 
 
 def _task_from_json(d: dict[str, Any]) -> RunTask:
@@ -113,6 +162,7 @@ def _task_from_json(d: dict[str, Any]) -> RunTask:
         TrainConfig.from_dict(d["config"]),
         bool(d["keep_predictions"]),
         bool(d["with_oracle"]),
+        None if d.get("data_seed") is None else int(d["data_seed"]),
     )
 
 

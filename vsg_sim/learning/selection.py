@@ -1,0 +1,106 @@
+"""Where choices are made: the ``selected_on`` record of every results document.
+
+The rule (issue 20, DESIGN.md "Statistics"): every choice behind a figure (model variant,
+futures K, pair set, edge relations, calibration, thresholds, the best epoch, any tuned
+constant) is made on the VALIDATION split; the test split is read once, for the final row.
+Every results JSON (the studies, the paper's tables, ``evaluate --json``,
+``benchmarks/learning_variants.py``, the benchmark's ``results.json``, a checkpoint's
+``<out>.json``) says so in two fields:
+
+* ``selected_on``: ``"validation"`` when a choice behind its figures was made (on the
+  validation split), ``"none"`` when nothing was chosen. Never ``"test"``.
+* ``selection``: what was chosen where, in words (per choice).
+
+A training run always chooses on validation: the best epoch (early stopping on the validation
+mean AUROC; trainable models), the Platt calibration (fitted on validation) and the
+per-variability thresholds (maximising validation F1). Scoring a run on validation is
+therefore a fair criterion to SELECT between settings (every candidate got the same
+treatment), but its validation figures are slightly optimistic for each candidate (its epoch
+was chosen on the same scenes): the final row is read on test.
+
+The training SETTING of the studies and of the shipped model (:data:`DEFAULT_SETTING`) was
+chosen by the futures study and ``benchmarks/learning_variants.py`` on the TEST split before
+issue 20. :data:`DEFAULT_SETTING_SELECTED_ON` records that, so that documents built on it say
+so (``setting_selected_on``) until the setting is re-selected on validation (rerun
+``python -m vsg_sim.experiments --table futures`` and ``benchmarks/learning_variants.py``,
+whose default split is now validation, then set it to ``"validation"``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from vsg_sim.learning.models import model_class
+from vsg_sim.learning.training_config import TrainConfig
+
+VALIDATION = "validation"
+NONE = "none"
+#: The values ``selected_on`` may take.
+SELECTED_ON: tuple[str, ...] = (VALIDATION, NONE)
+#: The splits a comparison may be scored on (``--split``): validation to choose, test once.
+SCORED_SPLITS: tuple[str, ...] = ("validation", "test")
+
+#: The training setting of the studies and of the shipped model (futures K, pairs, relations).
+DEFAULT_SETTING: Mapping[str, Any] = {
+    "futures": 64,
+    "pairs": "reference",
+    "edge_relations": "both",
+}
+#: Where :data:`DEFAULT_SETTING` was chosen (module docstring): the TEST split, before issue
+#: 20. Set to ``"validation"`` once the re-selection on validation has been run.
+DEFAULT_SETTING_SELECTED_ON = "test"
+#: Why, in one line (written beside ``setting_selected_on``).
+DEFAULT_SETTING_NOTE = (
+    "K = 64 futures, reference pairs and both edge relations were the best of the futures "
+    "study and benchmarks/learning_variants.py on the TEST split (before issue 20); the "
+    "re-selection on validation is pending"
+)
+
+
+def training_selection(config: TrainConfig) -> dict[str, str]:
+    """What a training run of ``config`` chooses, and on which split (all on validation)."""
+    out: dict[str, str] = {}
+    if model_class(config.model).trainable:
+        out["epoch"] = (
+            f"validation: early stopping on the validation mean AUROC (patience {config.patience})"
+        )
+        if config.calibration == "platt":
+            out["calibration"] = "validation: Platt map per variability fitted on validation"
+    out["thresholds"] = "validation: per variability, maximising validation F1"
+    return out
+
+
+def training_record(config: TrainConfig) -> dict[str, Any]:
+    """``{"selected_on": "validation", "selection": ...}`` of one training run."""
+    return {"selected_on": VALIDATION, "selection": training_selection(config)}
+
+
+def setting_record(setting: Mapping[str, Any]) -> dict[str, Any]:
+    """Where a training ``setting`` (futures, pairs, edge relations) came from: the default
+    (:data:`DEFAULT_SETTING_SELECTED_ON`) or given by the caller (``"none"``: not selected)."""
+    if {k: setting.get(k) for k in DEFAULT_SETTING} == dict(DEFAULT_SETTING):
+        return {
+            "setting_selected_on": DEFAULT_SETTING_SELECTED_ON,
+            "setting_note": DEFAULT_SETTING_NOTE
+            if DEFAULT_SETTING_SELECTED_ON != VALIDATION
+            else "the best setting of the futures study on the validation split",
+        }
+    return {"setting_selected_on": NONE, "setting_note": "given on the command line"}
+
+
+def check_split(split: str, what: str = "--split") -> str:
+    """``split`` if it is one of :data:`SCORED_SPLITS`, else ValueError naming ``what``."""
+    if split not in SCORED_SPLITS:
+        raise ValueError(f"{what} must be one of {', '.join(SCORED_SPLITS)}, got {split!r}")
+    return split
+
+
+def final_row_note(split: str) -> str | None:
+    """The warning a command prints when it scores on test: for the final row only."""
+    if split != "test":
+        return None
+    return (
+        "note: scored on the TEST split, which is for the final row only; compare and choose "
+        "settings with --split validation"
+    )
