@@ -30,6 +30,12 @@ DeltaVSG checkpoint's predictions (``checkpoint``, default the shipped model), p
 change rates counted on the training split, the generator's true probabilities or the true
 changes (planners that read ground truth are marked ``*`` in tables), a learned policy
 (``policy``). Figures are defined in :mod:`vsg_sim.benchmark.metrics`.
+
+``results.json`` records ``split`` and ``selected_on``: ``"none"``, the run chooses nothing
+(the planners and their constants are fixed in code); ``model_selection`` is the checkpoint's
+own record (its epoch, calibration and thresholds on validation, and where its training
+setting was chosen; :func:`vsg_sim.learning.selection.checkpoint_record`).
+:mod:`~vsg_sim.benchmark.replication` repeats the run over data seeds.
 """
 
 from __future__ import annotations
@@ -222,6 +228,7 @@ def _run(
         )
         phases["pairs_s"] = time.perf_counter() - t_start - phases["inputs_s"] - phases["plan_s"]
         doc = _document(config, root, run, ex, phases, t_start)
+        doc.update(selection_fields(config, loaded))
         results = [e for job in run.tasks for e in run.results[str(job.index)]]
         staging = folder.new_staging()
         write_outputs(
@@ -236,6 +243,26 @@ def _run(
         with guard.critical():
             folder.commit(run.run_id, config_hash)
     return doc
+
+
+def selection_fields(config: BenchmarkConfig, loaded: Loaded) -> dict[str, Any]:
+    """``split``, ``selected_on`` (``"none"``: the run chooses nothing) and the model's own
+    record (``model_selection``; ``None`` when no planner reads the model)."""
+    from vsg_sim.learning.prediction import DEFAULT_CHECKPOINT
+    from vsg_sim.learning.selection import NONE, checkpoint_record
+
+    model = None
+    if loaded.predictor is not None:
+        model = checkpoint_record(
+            loaded.predictor.checkpoint.metadata, config.checkpoint or DEFAULT_CHECKPOINT
+        )
+    return {
+        "split": config.split,
+        "selected_on": NONE,
+        "selection": "nothing is chosen by the run: planners and their constants are fixed "
+        "in code; the model's choices are in model_selection",
+        "model_selection": model,
+    }
 
 
 def _plan(loaded: Loaded, config: BenchmarkConfig) -> list[PairJob]:

@@ -3,6 +3,11 @@
 Every field of :class:`vsg_sim.benchmark.BenchmarkConfig` has a flag, whose default is read
 from the field (``tests/cli/test_flags_match_configs.py`` checks both); the module docstring of
 :mod:`vsg_sim.benchmark.runner` describes the run and its outputs.
+
+``--data-seeds 0,1,2 --checkpoints-dir DIR [--training-seeds 0,1,2]`` repeats the run on the
+default synthetic set of every data seed, each with the DeltaVSG trained on it
+(``DIR/deltavsg-dataS-seedT.pt``), and summarises the headline figures over data sets
+(:mod:`vsg_sim.benchmark.replication`); without ``--data-seeds`` the command is unchanged.
 """
 
 from __future__ import annotations
@@ -59,6 +64,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--restart", action="store_true", help="discard an interrupted run in --out and start over"
+    )
+    _add_replication_arguments(
+        parser.add_argument_group(
+            "replication", "the run repeated over synthetic data sets (none: one data set)"
+        )
     )
     _add_protocol_arguments(
         parser.add_argument_group(
@@ -135,6 +145,29 @@ def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
         type=Path,
         default=_default("out"),
         help=f"output folder ({_default('out')})",
+    )
+
+
+def _add_replication_arguments(group: argparse._ArgumentGroup) -> None:
+    """``--data-seeds``, ``--training-seeds``, ``--checkpoints-dir`` (no config field: they
+    choose which configs run)."""
+    group.add_argument(
+        "--data-seeds",
+        default=None,
+        help="repeat the run on the default synthetic set of each of these seeds, e.g. 0,1,2 "
+        "(one run per data set in --out/dataS-seedT/, then replication.json / .md)",
+    )
+    group.add_argument(
+        "--training-seeds",
+        default="0",
+        help="with --data-seeds: the training seeds of the per-data-set checkpoints (0)",
+    )
+    group.add_argument(
+        "--checkpoints-dir",
+        type=Path,
+        default=None,
+        help="with --data-seeds: the folder of deltavsg-dataS-seedT.pt, one checkpoint per "
+        "data seed and training seed (python -m vsg_sim.train --data-seed S --seed T ...)",
     )
 
 
@@ -221,8 +254,59 @@ def config_from_args(args: argparse.Namespace) -> BenchmarkConfig:
     return config
 
 
+def parse_seed_list(text: str, flag: str) -> tuple[int, ...]:
+    """``"0,1,2"`` -> ``(0, 1, 2)`` (distinct, >= 0); BenchmarkError naming ``flag`` otherwise."""
+    try:
+        seeds = tuple(int(s) for s in text.split(",") if s.strip())
+    except ValueError:
+        raise BenchmarkError(f"{flag} expects comma-separated integers, got {text!r}") from None
+    if not seeds or len(set(seeds)) != len(seeds) or min(seeds) < 0:
+        raise BenchmarkError(f"{flag} needs distinct seeds >= 0, got {text!r}")
+    return seeds
+
+
+def _run_replicated(args: argparse.Namespace, config: BenchmarkConfig) -> int:
+    from vsg_sim.benchmark.replication import run_replicated_benchmark
+    from vsg_sim.synth import default_dataset_root
+
+    if args.data is not None or args.checkpoint is not None:
+        raise BenchmarkError(
+            "--data-seeds sets the data set and the checkpoint of every run: leave out "
+            "--data and --checkpoint (the checkpoints come from --checkpoints-dir)"
+        )
+    data_seeds = parse_seed_list(args.data_seeds, "--data-seeds")
+    training_seeds = parse_seed_list(args.training_seeds, "--training-seeds")
+    roots = {}
+    for seed in data_seeds:
+        print(
+            f"data seed {seed}: the default synthetic set (generated on first use)", file=sys.stderr
+        )
+        roots[seed] = default_dataset_root(seed)
+    try:
+        doc = run_replicated_benchmark(
+            config,
+            roots,
+            training_seeds,
+            args.checkpoints_dir,
+            executor=executor_config_from_args(args),
+            resume=args.resume,
+            restart=args.restart,
+            log=lambda msg: print(msg, file=sys.stderr, flush=True),
+        )
+    except RunInterrupted as exc:
+        print(f"\n{exc}", file=sys.stderr)
+        return exc.exit_code
+    print(doc["markdown"])
+    print(f"results in {config.out}/ (replication.json, replication.md, one folder per run)")
+    return 0
+
+
 def _run_cli(args: argparse.Namespace) -> int:
     config = config_from_args(args)
+    if args.data_seeds is not None:
+        return _run_replicated(args, config)
+    if args.training_seeds != "0" or args.checkpoints_dir is not None:
+        raise BenchmarkError("--training-seeds and --checkpoints-dir go with --data-seeds")
     executor = executor_config_from_args(args)
     try:
         doc = run_benchmark(config, executor=executor, resume=args.resume, restart=args.restart)

@@ -4,6 +4,12 @@
 
     python -m vsg_sim.evaluate --checkpoint C [--data DIR] [--split test] [--json]
 
+It evaluates ONE checkpoint, chosen elsewhere, so its default split stays test (the final row
+of a checkpoint whose setting was chosen on validation); it prints a note that the test split
+is for the final row only, and ``--split validation`` is the split to compare checkpoints on.
+``--json`` records ``split``, ``selected_on`` (the checkpoint's epoch, calibration and
+thresholds: validation) and the checkpoint's own record (:mod:`vsg_sim.learning.selection`).
+
 Reports, per variability, the metrics of :mod:`vsg_sim.learning.metrics` at 0.5 and at the
 checkpoint's validation-chosen thresholds, and the overall micro accuracy / recall, on ALL
 ordered scan pairs of the split. Beside the model it evaluates the class-frequency prior fitted
@@ -36,6 +42,7 @@ from vsg_sim.learning.evaluation import (
     synthetic_references,
 )
 from vsg_sim.learning.expected import ExpectedConfig
+from vsg_sim.learning.selection import checkpoint_record, final_row_note
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -44,7 +51,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--checkpoint", type=Path, required=True)
     p.add_argument("--data", type=Path, default=None, help="data set root (default: synthetic)")
-    p.add_argument("--split", default="test", choices=("train", "validation", "test"))
+    p.add_argument(
+        "--split",
+        default="test",
+        choices=("train", "validation", "test"),
+        help="split evaluated (test: the final row only; compare checkpoints on validation)",
+    )
     p.add_argument("--no-prior", action="store_true", help="skip the class-prior baseline")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument(
@@ -81,6 +93,12 @@ def run(args: argparse.Namespace) -> int:
     )
     res["checkpoint"] = str(args.checkpoint)
     res["data"] = str(root)
+    record = checkpoint_record(ck.metadata, args.checkpoint)
+    res["selected_on"] = record["selected_on"]
+    res["checkpoint_selection"] = record
+    note = final_row_note(args.split)
+    if note:
+        print(note, file=sys.stderr, flush=True)
     print(json.dumps(clean_json(res), indent=2) if args.json else format_evaluation(res))
     return 0
 

@@ -4,10 +4,15 @@ Example (the shipped default model)::
 
     python -m vsg_sim.train --model deltavsg --seed 0 --out assets/models/deltavsg_default.pt
 
-``--data`` defaults to the embedded synthetic data set. Every flag's default comes from
+``--data`` defaults to the embedded synthetic data set; ``--data-seed S`` trains on the default
+synthetic set generated with seed ``S`` (a checkpoint per data set for the replicated
+benchmark: ``--out DIR/deltavsg-dataS-seedT.pt``). Every flag's default comes from
 :class:`vsg_sim.learning.training.TrainConfig` / :class:`vsg_sim.learning.embedding.EmbeddingConfig`. Beside the
 checkpoint the command writes ``<out>.splits.txt`` (``scene_id<TAB>split``) and
-``<out>.json`` (configuration, validation metrics, timing). ``--futures K`` (synthetic data only)
+``<out>.json`` (configuration, validation metrics, timing, ``selected_on`` and ``selection``:
+the epoch, calibration and thresholds are chosen on validation; ``setting_selected_on``: where
+the training setting of the flags was chosen, :mod:`vsg_sim.learning.selection`; the data set's
+``data_index_sha256`` and ``data_seed``). ``--futures K`` (synthetic data only)
 trains on K outcomes of every training reference -> rescan pair: the written one and K - 1
 drawn from the generator's change process (:mod:`vsg_sim.learning.sampled_outcomes`). Expected errors
 print one line and exit with status 2 (``VSG_SIM_DEBUG=1`` shows the traceback).
@@ -203,7 +208,14 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m vsg_sim.train", description=__doc__.split("\n")[0])
-    p.add_argument("--data", type=Path, default=None, help="data set root (default: synthetic)")
+    data = p.add_mutually_exclusive_group()
+    data.add_argument("--data", type=Path, default=None, help="data set root (default: synthetic)")
+    data.add_argument(
+        "--data-seed",
+        type=int,
+        default=None,
+        help="train on the default synthetic set generated with this seed (default 0)",
+    )
     p.add_argument("--out", type=Path, default=None, help="checkpoint path (runs/MODEL-sSEED.pt)")
     p.add_argument(
         "--max-train-pairs",
@@ -229,15 +241,23 @@ def run(args: argparse.Namespace) -> int:
     from vsg_sim.data.taxonomy import default_taxonomy
     from vsg_sim.learning.checkpoint import save_checkpoint
     from vsg_sim.learning.sampled_outcomes import load_sampled_outcomes
+    from vsg_sim.learning.selection import setting_record, training_record
     from vsg_sim.learning.training import train
-    from vsg_sim.synth import resolve_data_root
+    from vsg_sim.runtime.journal import file_digest
+    from vsg_sim.synth import default_dataset_root, resolve_data_root
 
     torch.set_num_threads(args.threads)
     config = config_from_args(args)
     out = args.out or Path("runs") / f"{config.model}-s{config.seed}.pt"
     taxonomy = default_taxonomy()
     t0 = time.perf_counter()
-    root = resolve_data_root(args.data)
+    if args.data_seed is not None and args.data_seed < 0:
+        raise ValueError(f"--data-seed must be >= 0, got {args.data_seed}")
+    root = (
+        default_dataset_root(args.data_seed)
+        if args.data_seed is not None
+        else resolve_data_root(args.data)
+    )
     dataset = load_dataset(root, taxonomy)
     t_load = time.perf_counter() - t0
 
@@ -258,7 +278,21 @@ def run(args: argparse.Namespace) -> int:
         max_train_pairs=args.max_train_pairs,
         futures=futures,
     )
-    meta = {"data": str(root), "command": " ".join(["python -m vsg_sim.train", *args.argv])}
+    selection = training_record(config) | setting_record(
+        {
+            "futures": config.futures,
+            "pairs": config.pairs,
+            "edge_relations": config.embedding.edge_relations,
+        }
+    )
+    data_seed = args.data_seed if args.data_seed is not None else (0 if args.data is None else None)
+    meta = {
+        "data": str(root),
+        "data_seed": data_seed,
+        "data_index_sha256": file_digest(Path(root) / "3RScan.json"),
+        "command": " ".join(["python -m vsg_sim.train", *args.argv]),
+        **selection,
+    }
     save_checkpoint(out, result, metadata=meta)
     if result.splits is not None:
         atomic_write_text(out.with_name(out.name + ".splits.txt"), result.splits.to_text())
@@ -276,6 +310,8 @@ def run(args: argparse.Namespace) -> int:
         "thresholds": list(result.thresholds),
         "validation": result.validation,
         "config": config.to_dict(),
+        **{k: meta[k] for k in ("data", "data_seed", "data_index_sha256")},
+        **selection,
     }
     atomic_write_text(out.with_name(out.name + ".json"), json.dumps(summary, indent=2) + "\n")
     if args.json:

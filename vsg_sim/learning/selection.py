@@ -28,7 +28,9 @@ whose default split is now validation, then set it to ``"validation"``).
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 from vsg_sim.learning.models import model_class
@@ -104,3 +106,28 @@ def final_row_note(split: str) -> str | None:
         "note: scored on the TEST split, which is for the final row only; compare and choose "
         "settings with --split validation"
     )
+
+
+def checkpoint_record(
+    metadata: Mapping[str, Any], path: Path | str | None = None
+) -> dict[str, Any]:
+    """Where the choices behind a checkpoint were made: its metadata's record (written by
+    ``train``), else its card ``<path>.json`` (the shipped model's), else what every
+    checkpoint of :func:`vsg_sim.learning.training.train` did (epoch, calibration and
+    thresholds on validation) with its setting ``"not recorded"``."""
+    keys = ("selected_on", "selection", "setting_selected_on", "setting_note")
+    if "selected_on" in metadata:
+        return {k: metadata[k] for k in keys if k in metadata}
+    if path is not None:
+        card = Path(str(path) + ".json")
+        try:
+            doc = json.loads(card.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            doc = None
+        if isinstance(doc, dict) and "selected_on" in doc:
+            return {k: doc[k] for k in keys if k in doc} | {"source": card.name}
+    return {
+        "selected_on": VALIDATION,
+        "selection": "epoch, calibration and thresholds on validation (what train does)",
+        "setting_selected_on": "not recorded",
+    }
