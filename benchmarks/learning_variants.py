@@ -1,20 +1,26 @@
-"""Training variants tried against the oracle gap: test AUROC on reference -> rescan pairs.
+"""Training variants tried against the oracle gap: AUROC on reference -> rescan pairs.
 
     python benchmarks/learning_variants.py [--seed 0] [--variants default,geom,...]
-        [--data DIR] [--epochs N]
+        [--data DIR] [--epochs N] [--split validation|test] [--json PATH]
 
 Each variant is the library's default :class:`~vsg_sim.learning.training.TrainConfig` with a few fields
 changed, or trained on fewer training pairs / scenes (:data:`VARIANTS`). For each, it trains on the default synthetic set (seed 0) and prints
-the test AUROC per variability on the reference -> rescan pairs beside the Bayes oracle, the
-gap, the AUROC on all ordered test pairs, the ECE on the reference pairs, the best / last
-epoch and the training time. One seed per variant: differences under ~0.005 are within the
-seed-to-seed spread of Table I. ``--data`` and ``--epochs`` (the maximum, default
-:class:`TrainConfig`'s) make smoke runs, e.g. ``--variants default --epochs 1``.
+the AUROC per variability on the reference -> rescan pairs of ``--split`` beside the Bayes
+oracle, the gap, the AUROC on all ordered pairs of the split, the ECE on the reference pairs,
+the best / last epoch and the training time. The variants are candidates to choose between,
+so the split is VALIDATION by default (each run's epoch, calibration and thresholds are chosen
+on it too: a fair criterion between variants, slightly optimistic for each); ``--split test``
+reads test, for the final row only (a note on stderr says so). ``--json PATH`` writes the
+candidates, their figures and ``selected_on`` / ``split`` (:mod:`vsg_sim.learning.selection`).
+One seed per variant: differences under ~0.005 are within the seed-to-seed spread of Table I.
+``--data`` and ``--epochs`` (the maximum, default :class:`TrainConfig`'s) make smoke runs,
+e.g. ``--variants default --epochs 1``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Sequence
 from dataclasses import replace
@@ -30,9 +36,11 @@ from vsg_sim.data.taxonomy import default_taxonomy
 from vsg_sim.learning.dataset import scene_graphs
 from vsg_sim.learning.embedding import VARIABILITIES, EmbeddingConfig
 from vsg_sim.learning.evaluation import load_truth
+from vsg_sim.learning.experiments.tables import strict_json
 from vsg_sim.learning.inference import predict_graphs
 from vsg_sim.learning.metrics import report
 from vsg_sim.learning.models import get_model
+from vsg_sim.learning.selection import SCORED_SPLITS, final_row_note, training_record
 from vsg_sim.learning.training import TrainConfig, train
 from vsg_sim.synth import resolve_data_root
 
@@ -78,6 +86,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--epochs", type=int, default=TrainConfig.epochs, help=f"({TrainConfig.epochs})"
     )
+    parser.add_argument(
+        "--split",
+        default="validation",
+        choices=SCORED_SPLITS,
+        help="split scored (validation: to choose; test: the final row only)",
+    )
+    parser.add_argument("--json", type=Path, default=None, help="write the results here")
     args = parser.parse_args(argv)
     names = [v for v in args.variants.split(",") if v]
     unknown = [v for v in names if v not in VARIANTS]
@@ -92,12 +107,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     if truth is None:
         print(f"{root}: no synthetic ground truth", file=sys.stderr)
         return 2
-    test = dataset.split("test")
+    note = final_row_note(args.split)
+    if note:
+        print(note, file=sys.stderr)
     print(
         "| variant | ref AUROC s / p / i | gap to oracle | all-pairs AUROC | ref ECE | epoch best/run | s |"
     )
     print("|---|---|---|---|---|---|---|")
     oracle: list[float] | None = None
+    rows: list[dict[str, Any]] = []
     for name in names:
         fields = dict(VARIANTS[name])
         emb = fields.pop("embedding", {})
@@ -108,9 +126,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             seed=args.seed, epochs=args.epochs, embedding=EmbeddingConfig(**emb), **fields
         )
         res = train(data, tax, cfg, max_train_pairs=max_pairs)
-        ref, _ = scene_graphs(test, res.spec, cfg.labels, truth, reference_source_only=True)
+        assert res.splits is not None
+        scored = getattr(res.splits, args.split)  # the scenes the run itself used as that split
+        ref, _ = scene_graphs(scored, res.spec, cfg.labels, truth, reference_source_only=True)
         rep = report(predict_graphs(res.model, ref), res.thresholds)
-        every, _ = scene_graphs(test, res.spec, cfg.labels)
+        every, _ = scene_graphs(scored, res.spec, cfg.labels)
         rep_all = report(predict_graphs(res.model, every), res.thresholds)
         if oracle is None:
             o = report(predict_graphs(get_model("bayes_oracle"), ref))
@@ -128,7 +148,48 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"{res.best_epoch}/{len(res.history)} | {res.seconds:.0f} |",
             flush=True,
         )
+        rows.append(
+            {
+                "variant": name,
+                "fields": VARIANTS[name],
+                "config": cfg.to_dict(),
+                **training_record(cfg),
+                "reference_auroc": dict(zip(VARIABILITIES, a, strict=True)),
+                "all_pairs_auroc": {v: float(rep_all[v]["auroc"]) for v in VARIABILITIES},
+                "reference_ece": {v: float(rep[v]["ece"]) for v in VARIABILITIES},
+                "best_epoch": res.best_epoch,
+                "epochs_run": len(res.history),
+                "seconds": res.seconds,
+            }
+        )
+    if args.json is not None:
+        write_json(args, root, rows, oracle)
     return 0
+
+
+def write_json(
+    args: argparse.Namespace, root: Path, rows: list[dict[str, Any]], oracle: list[float] | None
+) -> None:
+    """The candidates (variants), their figures on the split, and where they were chosen."""
+    best = max(rows, key=lambda r: float(np.nanmean(list(r["reference_auroc"].values()))))
+    doc = {
+        "script": "benchmarks/learning_variants.py",
+        "data": str(root),
+        "seed": args.seed,
+        "epochs": args.epochs,
+        "split": args.split,
+        "selected_on": "validation",
+        "selection": "each run's epoch, calibration and thresholds on validation; the best "
+        f"variant (mean reference AUROC) on the {args.split} split",
+        "candidates": [r["variant"] for r in rows],
+        "best": best["variant"],
+        "bayes_oracle_reference_auroc": None
+        if oracle is None
+        else dict(zip(VARIABILITIES, oracle, strict=True)),
+        "rows": rows,
+    }
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(strict_json(doc), indent=2) + "\n")
 
 
 if __name__ == "__main__":
