@@ -156,6 +156,7 @@ PLAN_REACH: Reach = {
     "epochs": (["--epochs", "3"], 3),
     "patience": (["--patience", "2"], 2),
     "max_train_pairs": (["--max-train-pairs", "10"], 10),
+    "split": (["--split", "validation"], "validation"),
     "quick": (["--quick"], True),
 }
 
@@ -168,6 +169,7 @@ STUDY_REACH: Reach = {
     "edge_relations": (["--edge-relations", "sender"], "sender"),
     "expected.draws": (["--draws", "10"], 10),
     "expected.bootstrap": (["--bootstrap", "20"], 20),
+    "split": (["--split", "test"], "test"),
     "quick": (["--quick"], True),
 }
 

@@ -71,6 +71,15 @@ def run_name(data_seed: int, training_seed: int) -> str:
     return f"data{data_seed}-seed{training_seed}"
 
 
+def no_folder_error(data_seeds: Sequence[int], training_seeds: Sequence[int]) -> BenchmarkError:
+    """The error of a replicated run with a model-reading planner but no checkpoint folder."""
+    return BenchmarkError(
+        "--data-seeds with planners that read DeltaVSG needs --checkpoints-dir DIR with one "
+        "checkpoint per data seed and training seed: "
+        + "; ".join(train_command(Path("DIR"), s, t) for s in data_seeds for t in training_seeds)
+    )
+
+
 def check_checkpoints(
     folder: Path | None,
     roots: Mapping[int, Path],
@@ -87,11 +96,7 @@ def check_checkpoints(
     from vsg_sim.runtime.journal import file_digest
 
     if folder is None:
-        raise BenchmarkError(
-            "--data-seeds with planners that read DeltaVSG needs --checkpoints-dir DIR with "
-            "one checkpoint per data seed: "
-            + "; ".join(train_command(Path("DIR"), s, t) for s in roots for t in training_seeds)
-        )
+        raise no_folder_error(list(roots), training_seeds)
     out: dict[tuple[int, int], Path] = {}
     problems: list[str] = []
     for seed, root in roots.items():

@@ -32,7 +32,7 @@ from vsg_sim.benchmark.protocol import CHARGES, METRICS, PROTOCOLS, SENSINGS, Pr
 from vsg_sim.cli.common import field_default, run_command
 from vsg_sim.cli.executors import add_executor_arguments, executor_config_from_args
 from vsg_sim.data.scene import SPLITS
-from vsg_sim.planners import available_planners
+from vsg_sim.planners import Need, available_planners
 from vsg_sim.runtime import RunInterrupted
 
 #: Fields of :class:`BenchmarkConfig` that no flag sets, and why (none: every field has one).
@@ -266,7 +266,7 @@ def parse_seed_list(text: str, flag: str) -> tuple[int, ...]:
 
 
 def _run_replicated(args: argparse.Namespace, config: BenchmarkConfig) -> int:
-    from vsg_sim.benchmark.replication import run_replicated_benchmark
+    from vsg_sim.benchmark.replication import no_folder_error, run_replicated_benchmark
     from vsg_sim.synth import default_dataset_root
 
     if args.data is not None or args.checkpoint is not None:
@@ -276,6 +276,8 @@ def _run_replicated(args: argparse.Namespace, config: BenchmarkConfig) -> int:
         )
     data_seeds = parse_seed_list(args.data_seeds, "--data-seeds")
     training_seeds = parse_seed_list(args.training_seeds, "--training-seeds")
+    if config.needs(Need.MODEL_PROBABILITIES) and args.checkpoints_dir is None:
+        raise no_folder_error(data_seeds, training_seeds)  # before generating any data set
     roots = {}
     for seed in data_seeds:
         print(
