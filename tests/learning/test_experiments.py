@@ -181,3 +181,39 @@ def _strip_seconds(obj):  # type: ignore[no-untyped-def]
     if isinstance(obj, list):
         return [_strip_seconds(v) for v in obj]
     return obj
+
+
+def test_auroc_intervals_resample_scenes() -> None:
+    """The runs' 95% scene-bootstrap interval of the AUROC: around the AUROC, inside [0, 1],
+    undefined with one scene; seeded."""
+    import numpy as np
+
+    from vsg_sim.learning.dataset import PairKey
+    from vsg_sim.learning.experiments.runs import auroc_intervals
+    from vsg_sim.learning.metrics import Predictions, auroc
+
+    rng = np.random.default_rng(0)
+    graphs = 12
+    rows = np.repeat(np.arange(graphs), 20)
+    y = rng.random((len(rows), 3)) < 0.3
+    prob = np.clip(0.3 * y + 0.7 * rng.random((len(rows), 3)), 0, 1)
+    preds = Predictions(prob, y, np.ones_like(y), rows)
+    keys = [PairKey(f"scene{g // 2}", f"scene{g // 2}", f"r{g}") for g in range(graphs)]
+    iv = auroc_intervals(preds, keys, replicates=300)
+    for k, v in enumerate(VARIABILITIES):
+        low, high = iv[v]
+        assert low is not None and high is not None
+        assert 0.0 <= low < auroc(y[:, k], prob[:, k]) < high <= 1.0
+    assert auroc_intervals(preds, keys, replicates=300) == iv
+    one = [PairKey("s", "s", f"r{g}") for g in range(graphs)]
+    assert auroc_intervals(preds, one)["state"] == [None, None]
+
+
+def test_rows_record_selection_and_intervals(quick_run: Path) -> None:
+    t1 = json.loads((quick_run / "table1.json").read_text())
+    assert t1["split"] == "test" and t1["selected_on"] == "validation"
+    for row in t1["rows"]:
+        assert row["selected_on"] == "validation"
+        if row["label"] != "bayes_oracle":
+            assert len(row["auroc_ci95"]) == 1 and set(row["auroc_ci95"][0]) == set(VARIABILITIES)
+    assert "epoch" in t1["rows"][0]["selection"]  # mlp: trained, early-stopped on validation

@@ -98,3 +98,28 @@ def test_bad_study_flags(
         rc = experiments.main(["--data", str(synthetic_root), "--out", str(tmp_path), *flags])
         assert rc == 2
         assert capsys.readouterr().err.startswith("error:")
+
+
+def test_study_rows_come_from_the_chosen_split(synthetic_root: Path) -> None:
+    """The studies score on validation unless told otherwise; the rows are that split's
+    reference -> rescan pairs, and a set without validation scenes is refused for it."""
+    from dataclasses import replace
+
+    from vsg_sim.data import load_dataset
+    from vsg_sim.data.taxonomy import default_taxonomy
+    from vsg_sim.learning.dataset import TrainingError
+    from vsg_sim.learning.experiments.studies import StudyPlan, load_study_data
+
+    tax = default_taxonomy()
+    dataset = load_dataset(synthetic_root, tax)
+    val = load_study_data(synthetic_root, dataset, tax)
+    test = load_study_data(synthetic_root, dataset, tax, "test")
+    assert (val.split, test.split) == ("validation", "test") and StudyPlan().split == "validation"
+    assert {k.scene_id for k in val.keys} == {s.scene_id for s in dataset.split("validation")}
+    assert {k.scene_id for k in test.keys} == {s.scene_id for s in dataset.split("test")}
+    assert all(k.source_id == k.scene_id for k in val.keys)  # reference -> rescan pairs only
+    no_val = replace(dataset, scenes=tuple(s for s in dataset.scenes if s.split != "validation"))
+    with pytest.raises(TrainingError, match="no validation scenes"):
+        load_study_data(synthetic_root, no_val, tax)
+    with pytest.raises(ValueError, match="StudyPlan.split"):
+        StudyPlan(split="train")
