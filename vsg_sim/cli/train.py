@@ -236,28 +236,53 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def data_root(args: argparse.Namespace) -> Path:
+    """``--data``, or the default synthetic set of ``--data-seed`` (default 0)."""
+    from vsg_sim.synth import default_dataset_root, resolve_data_root
+
+    if args.data_seed is not None:
+        if args.data_seed < 0:
+            raise ValueError(f"--data-seed must be >= 0, got {args.data_seed}")
+        return default_dataset_root(args.data_seed)
+    return resolve_data_root(args.data)
+
+
+def provenance(args: argparse.Namespace, config: TrainConfig, root: Path) -> dict[str, Any]:
+    """What the checkpoint and its ``<out>.json`` record of the data and of the choices: the
+    data set (root, data seed, digest of its ``3RScan.json``), the command, ``selected_on`` /
+    ``selection`` and where the setting came from (:mod:`vsg_sim.learning.selection`)."""
+    from vsg_sim.learning.selection import setting_record, training_record
+    from vsg_sim.runtime.journal import file_digest
+
+    setting = {
+        "futures": config.futures,
+        "pairs": config.pairs,
+        "edge_relations": config.embedding.edge_relations,
+    }
+    data_seed = args.data_seed if args.data_seed is not None else (0 if args.data is None else None)
+    return {
+        "data": str(root),
+        "data_seed": data_seed,
+        "data_index_sha256": file_digest(Path(root) / "3RScan.json"),
+        "command": " ".join(["python -m vsg_sim.train", *args.argv]),
+        **training_record(config),
+        **setting_record(setting),
+    }
+
+
 def run(args: argparse.Namespace) -> int:
     from vsg_sim.data.reader import load_dataset
     from vsg_sim.data.taxonomy import default_taxonomy
     from vsg_sim.learning.checkpoint import save_checkpoint
     from vsg_sim.learning.sampled_outcomes import load_sampled_outcomes
-    from vsg_sim.learning.selection import setting_record, training_record
     from vsg_sim.learning.training import train
-    from vsg_sim.runtime.journal import file_digest
-    from vsg_sim.synth import default_dataset_root, resolve_data_root
 
     torch.set_num_threads(args.threads)
     config = config_from_args(args)
     out = args.out or Path("runs") / f"{config.model}-s{config.seed}.pt"
     taxonomy = default_taxonomy()
     t0 = time.perf_counter()
-    if args.data_seed is not None and args.data_seed < 0:
-        raise ValueError(f"--data-seed must be >= 0, got {args.data_seed}")
-    root = (
-        default_dataset_root(args.data_seed)
-        if args.data_seed is not None
-        else resolve_data_root(args.data)
-    )
+    root = data_root(args)
     dataset = load_dataset(root, taxonomy)
     t_load = time.perf_counter() - t0
 
@@ -278,21 +303,7 @@ def run(args: argparse.Namespace) -> int:
         max_train_pairs=args.max_train_pairs,
         futures=futures,
     )
-    selection = training_record(config) | setting_record(
-        {
-            "futures": config.futures,
-            "pairs": config.pairs,
-            "edge_relations": config.embedding.edge_relations,
-        }
-    )
-    data_seed = args.data_seed if args.data_seed is not None else (0 if args.data is None else None)
-    meta = {
-        "data": str(root),
-        "data_seed": data_seed,
-        "data_index_sha256": file_digest(Path(root) / "3RScan.json"),
-        "command": " ".join(["python -m vsg_sim.train", *args.argv]),
-        **selection,
-    }
+    meta = provenance(args, config, root)
     save_checkpoint(out, result, metadata=meta)
     if result.splits is not None:
         atomic_write_text(out.with_name(out.name + ".splits.txt"), result.splits.to_text())
@@ -310,8 +321,7 @@ def run(args: argparse.Namespace) -> int:
         "thresholds": list(result.thresholds),
         "validation": result.validation,
         "config": config.to_dict(),
-        **{k: meta[k] for k in ("data", "data_seed", "data_index_sha256")},
-        **selection,
+        **{k: v for k, v in meta.items() if k != "command"},
     }
     atomic_write_text(out.with_name(out.name + ".json"), json.dumps(summary, indent=2) + "\n")
     if args.json:

@@ -39,9 +39,16 @@ from vsg_sim.learning.experiments.plan import ORACLE, Plan, build_tables
 from vsg_sim.learning.experiments.runs import RunOutcome
 from vsg_sim.learning.experiments.study_report import md_table
 from vsg_sim.learning.experiments.tables import build_table_json, strict_json
-from vsg_sim.learning.experiments.tasks import TASK_CODEC, RunContext, RunTask, run_work
+from vsg_sim.learning.experiments.tasks import (
+    TASK_CODEC,
+    RunContext,
+    RunTask,
+    TaskResult,
+    run_work,
+)
 from vsg_sim.runtime import (
     Executor,
+    JournalledRun,
     LocalExecutor,
     RunFolder,
     SignalGuard,
@@ -179,18 +186,7 @@ def run_replicated_experiments(
         plan.split,
         {s: str(r) for s, r in roots.items()},
     )
-    config_hash, options = fingerprint(
-        {
-            "tasks": [TASK_CODEC.task_to_json(t) for t in tasks],
-            "data": {
-                str(s): {"root": str(r), "index_sha256": file_digest(Path(r) / "3RScan.json")}
-                for s, r in roots.items()
-            },
-            "max_train_pairs": plan.max_train_pairs,
-            "threads": threads,
-            "split": plan.split,
-        }
-    )
+    config_hash, options = _fingerprint(tasks, roots, plan, threads)
     runner = executor if executor is not None else LocalExecutor()
     with SignalGuard() as guard, RunFolder(out, JOB, OUTPUTS) as folder:
         run = run_journalled(
@@ -209,23 +205,7 @@ def run_replicated_experiments(
             on_outcome=lambda task, result: say(_run_line(task, result.outcome)),
         )
         per_seed = _tables_per_data_seed(plan, tables, configs, roots, run.tasks, run.results)
-        doc: dict[str, Any] = {
-            "data": {str(s): str(r) for s, r in roots.items()},
-            "data_seeds": [int(s) for s in roots],
-            "training_seeds": list(plan.seeds),
-            "command": plan.extra.get("command"),
-            "split": plan.split,
-            "selected_on": "validation",
-            "selection": "each run's epoch, calibration and thresholds on its data set's "
-            "validation split; nothing is chosen between rows",
-            "quick": plan.quick,
-            "runs": len(run.tasks),
-            "runs_resumed": run.resumed,
-            "executor": runner.describe(),
-            "summary": summarise(per_seed, plan),
-            "per_data_seed": per_seed,
-        }
-        doc["seconds"] = time.perf_counter() - t0
+        doc = _document(plan, roots, run, runner.describe(), per_seed, t0)
         markdown = replication_markdown(doc)
         doc["markdown"] = markdown
         staging = folder.new_staging()
@@ -234,6 +214,53 @@ def run_replicated_experiments(
         with guard.critical():
             folder.commit(run.run_id, config_hash)
     return doc
+
+
+def _document(
+    plan: Plan,
+    roots: Mapping[int, Path],
+    run: JournalledRun[RunTask, TaskResult],
+    executor: dict[str, Any],
+    per_seed: dict[str, dict[str, Any]],
+    t0: float,
+) -> dict[str, Any]:
+    """The ``replication.json`` content (without its Markdown)."""
+    return {
+        "data": {str(s): str(r) for s, r in roots.items()},
+        "data_seeds": [int(s) for s in roots],
+        "training_seeds": list(plan.seeds),
+        "command": plan.extra.get("command"),
+        "split": plan.split,
+        "selected_on": "validation",
+        "selection": "each run's epoch, calibration and thresholds on its data set's "
+        "validation split; nothing is chosen between rows",
+        "quick": plan.quick,
+        "runs": len(run.tasks),
+        "runs_resumed": run.resumed,
+        "executor": executor,
+        "summary": summarise(per_seed, plan),
+        "per_data_seed": per_seed,
+        "seconds": time.perf_counter() - t0,
+    }
+
+
+def _fingerprint(
+    tasks: Sequence[RunTask], roots: Mapping[int, Path], plan: Plan, threads: int
+) -> tuple[str, dict[str, Any]]:
+    """The run's fingerprint: its tasks, every data set (root and digest of its index), the
+    budget and the scored split."""
+    return fingerprint(
+        {
+            "tasks": [TASK_CODEC.task_to_json(t) for t in tasks],
+            "data": {
+                str(s): {"root": str(r), "index_sha256": file_digest(Path(r) / "3RScan.json")}
+                for s, r in roots.items()
+            },
+            "max_train_pairs": plan.max_train_pairs,
+            "threads": threads,
+            "split": plan.split,
+        }
+    )
 
 
 def _run_line(task: RunTask, outcome: RunOutcome) -> str:
