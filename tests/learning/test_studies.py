@@ -121,5 +121,5 @@ def test_study_rows_come_from_the_chosen_split(synthetic_root: Path) -> None:
     no_val = replace(dataset, scenes=tuple(s for s in dataset.scenes if s.split != "validation"))
     with pytest.raises(TrainingError, match="no validation scenes"):
         load_study_data(synthetic_root, no_val, tax)
-    with pytest.raises(ValueError, match="StudyPlan.split"):
+    with pytest.raises(ValueError, match=r"StudyPlan\.split"):
         StudyPlan(split="train")
