@@ -189,7 +189,7 @@ def test_auroc_intervals_resample_scenes() -> None:
     import numpy as np
 
     from vsg_sim.learning.dataset import PairKey
-    from vsg_sim.learning.experiments.runs import auroc_intervals
+    from vsg_sim.learning.experiments.runs import _bootstrap_auroc, auroc_intervals
     from vsg_sim.learning.metrics import Predictions, auroc
 
     rng = np.random.default_rng(0)
@@ -207,6 +207,13 @@ def test_auroc_intervals_resample_scenes() -> None:
     assert auroc_intervals(preds, keys, replicates=300) == iv
     one = [PairKey("s", "s", f"r{g}") for g in range(graphs)]
     assert auroc_intervals(preds, one)["state"] == [None, None]
+    # a replicate is the AUROC of the data with every scene repeated as often as it was drawn
+    scenes = rows // 2
+    w = np.array([[1.0] * 6, [2.0, 0.0, 1.0, 3.0, 0.0, 0.0]])
+    got = _bootstrap_auroc(prob[:, 0], y[:, 0].astype(float), scenes, 6, w)
+    repeat = np.repeat(np.arange(len(rows)), w[1][scenes].astype(int))
+    assert got[0] == pytest.approx(auroc(y[:, 0], prob[:, 0]))
+    assert got[1] == pytest.approx(auroc(y[repeat, 0], prob[repeat, 0]))
 
 
 def test_rows_record_selection_and_intervals(quick_run: Path) -> None:

@@ -17,7 +17,7 @@ import torch
 
 from vsg_sim.data.scene import Dataset
 from vsg_sim.data.taxonomy import Taxonomy
-from vsg_sim.learning.concordance import concordance, pooled_auroc, rank_index
+from vsg_sim.learning.concordance import rank_index
 from vsg_sim.learning.dataset import PairKey, TruthMapping, scene_graphs
 from vsg_sim.learning.embedding import VARIABILITIES
 from vsg_sim.learning.experiments.plan import ORACLE
@@ -113,13 +113,7 @@ def auroc_intervals(
             out[var] = [None, None]
             continue
         y = preds.y[m, k].astype(np.float64)
-        scenes = graph_scene[preds.graph[m]]
-        ranks = rank_index(preds.prob[m, k])
-        values = []
-        for b0 in range(0, replicates, 200):
-            w = mult[b0 : b0 + 200][:, scenes]
-            values.append(pooled_auroc(*concordance(ranks, w * y, w * (1.0 - y))))
-        vals = np.concatenate(values)
+        vals = _bootstrap_auroc(preds.prob[m, k], y, graph_scene[preds.graph[m]], n, mult)
         vals = vals[np.isfinite(vals)]
         out[var] = (
             [float(np.percentile(vals, 2.5)), float(np.percentile(vals, 97.5))]
@@ -127,6 +121,26 @@ def auroc_intervals(
             else [None, None]
         )
     return out
+
+
+def _bootstrap_auroc(
+    scores: np.ndarray, y: np.ndarray, scenes: np.ndarray, n: int, mult: np.ndarray
+) -> np.ndarray:
+    """(R,) AUROC of every replicate of scene multiplicities ``mult`` (R, n). A pair of a
+    positive of scene a and a negative of scene b counts ``mult[a] * mult[b]`` times, so the
+    (n, n) concordance between scenes, computed once over the tie groups of the scores, gives
+    every replicate: ``U = w C w``, with the positive and negative weights ``w @ pos``."""
+    ranks = rank_index(scores)  # tie groups sorted by score
+    groups = ranks.onehot.shape[1]
+    flat = ranks.onehot.indices * n + scenes  # (group, scene) of every entry
+    pos = np.bincount(flat, weights=y, minlength=groups * n).reshape(groups, n)
+    neg = np.bincount(flat, weights=1.0 - y, minlength=groups * n).reshape(groups, n)
+    below = np.cumsum(neg, axis=0) - neg  # negatives of each scene strictly below the group
+    concordant = pos.T @ (below + 0.5 * neg)  # (n, n): positives of a over negatives of b
+    u = np.einsum("ra,ab,rb->r", mult, concordant, mult)
+    den = (mult @ pos.sum(0)) * (mult @ neg.sum(0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 0, u / np.where(den > 0, den, 1.0), np.nan)
 
 
 def run_one(
