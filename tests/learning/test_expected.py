@@ -13,10 +13,10 @@ from vsg_sim.learning.expected import (
     TruthRows,
     bootstrap_replicates,
     both_outcomes_probability,
-    difference_interval,
     expected_report,
-    expected_section,
 )
+from vsg_sim.learning.expected_section import expected_section
+from vsg_sim.learning.intervals import difference_interval
 from vsg_sim.learning.metrics import auroc
 
 

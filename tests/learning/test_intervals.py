@@ -11,14 +11,13 @@ from vsg_sim.learning.concordance import concordance, pooled_auroc, rank_index, 
 from vsg_sim.learning.expected import (
     ExpectedConfig,
     TruthRows,
-    bca_levels,
     bootstrap_replicates,
-    difference_interval,
     expected_report,
-    expected_section,
     jackknife_values,
     scene_multiplicities,
 )
+from vsg_sim.learning.expected_section import expected_section
+from vsg_sim.learning.intervals import bca_levels, difference_interval
 
 
 def _scene_mean_replicates(x: np.ndarray, b: int) -> tuple[np.ndarray, np.ndarray]:

@@ -24,7 +24,8 @@ from vsg_sim.data.scene import Dataset, Split
 from vsg_sim.data.taxonomy import Taxonomy
 from vsg_sim.learning.checkpoint import Checkpoint
 from vsg_sim.learning.dataset import TruthMapping, make_splits, scene_graphs
-from vsg_sim.learning.expected import ExpectedConfig, TruthRows, expected_section, format_expected
+from vsg_sim.learning.expected import ExpectedConfig, TruthRows
+from vsg_sim.learning.expected_section import expected_section, format_expected
 from vsg_sim.learning.inference import predict_graphs
 from vsg_sim.learning.metrics import format_report, gap, report
 from vsg_sim.learning.models import get_model

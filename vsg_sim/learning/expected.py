@@ -55,14 +55,13 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
-from scipy.special import ndtr, ndtri
 from torch_geometric.data import Data
 
 from vsg_sim.learning.concordance import (
@@ -75,6 +74,9 @@ from vsg_sim.learning.concordance import (
     within_class_auroc,
 )
 from vsg_sim.learning.embedding import VARIABILITIES
+from vsg_sim.learning.intervals import (
+    UNIT,
+)
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -92,12 +94,8 @@ WITHIN_WEIGHTING = "entries"
 #: Inclusion thresholds of the within-class sensitivity: a class takes part when P(its entries
 #: show both outcomes) >= t (0: every class, as in the realised within-class AUROC).
 WITHIN_THRESHOLDS: tuple[float, ...] = (0.0, 0.1, 0.25, 0.5)
-#: Interval methods of :func:`difference_interval` ("basic" only to compare with).
-INTERVAL_METHODS: tuple[str, ...] = ("bca", "percentile", "basic")
 #: Outcome draws per left-out scene of the expected metrics' jackknife (BCa acceleration).
 JACKKNIFE_DRAWS = 200
-#: The resampled unit of every bootstrap here.
-UNIT = "scene"
 _CHUNK = 256  # rows per concordance call (bounds memory: rows x groups floats)
 _EPS = 1e-6
 
@@ -494,98 +492,6 @@ def jackknife_values(
     return out
 
 
-def _seed_mean(values: Sequence[FloatArray] | FloatArray) -> FloatArray:
-    return np.asarray(np.mean(np.atleast_2d(np.asarray(values, dtype=np.float64)), axis=0))
-
-
-def bca_levels(
-    replicates: FloatArray, point: float, jackknife: FloatArray, level: float = 0.95
-) -> tuple[float, float, float, float]:
-    """(lower level, upper level, z0, acceleration) of the BCa interval (Efron 1987): the
-    replicate quantiles to read. ``z0`` is the normal quantile of the share of replicates below
-    ``point`` (ties counted half, clipped to [0.5 / B, 1 - 0.5 / B]); the acceleration is
-    ``sum d^3 / (6 (sum d^2)^1.5)``, ``d`` the jackknife values' mean minus each value (0 when
-    they are all equal)."""
-    reps = replicates[np.isfinite(replicates)]
-    b = len(reps)
-    if not b:
-        raise ValueError("BCa needs finite replicates")
-    tie = np.isclose(reps, point, rtol=0.0, atol=1e-12)
-    below = (np.sum((reps < point) & ~tie) + 0.5 * np.sum(tie)) / b
-    z0 = float(ndtri(min(max(below, 0.5 / b), 1.0 - 0.5 / b)))
-    jk = jackknife[np.isfinite(jackknife)]
-    dev = jk.mean() - jk if len(jk) else np.zeros(0)
-    ss = float(np.sum(dev**2))
-    accel = float(np.sum(dev**3) / (6.0 * ss**1.5)) if ss > 1e-24 else 0.0
-    z = ndtri(np.array([(1 - level) / 2, (1 + level) / 2]))
-    num = z0 + z
-    lo, hi = np.clip(ndtr(z0 + num / np.maximum(1.0 - accel * num, 1e-12)), 0.0, 1.0)
-    return float(lo), float(hi), z0, accel
-
-
-def difference_interval(
-    a: Sequence[FloatArray] | FloatArray,
-    b: Sequence[FloatArray] | FloatArray,
-    point: float,
-    level: float = 0.95,
-    jackknife: tuple[Sequence[FloatArray] | FloatArray, Sequence[FloatArray] | FloatArray]
-    | None = None,
-    method: str | None = None,
-) -> dict[str, Any]:
-    """``point`` (the difference a - b on the full test set) with the ``level`` interval of the
-    paired scene-bootstrap replicate differences.
-
-    ``a`` / ``b``: (B,) replicates, or lists of them (one per training seed, same
-    multiplicities): the seed-mean difference is resampled. ``jackknife``: the (S,)
-    leave-one-scene-out values of a and b (or lists per seed, :func:`jackknife_values`).
-    ``method``: ``"bca"`` (the default with ``jackknife``; bias-corrected and accelerated, the
-    limits are replicate quantiles, so they stay inside the statistic's range),
-    ``"percentile"`` (the default without; the replicate quantiles at (1 -/+ level) / 2) or
-    ``"basic"`` (``2 point - q``, which can leave the range; only to compare with). The result
-    records the method, the unit and the number of clusters (scenes) and replicates, the
-    percentile limits, ``bias`` (mean replicate minus point) and, for BCa, ``z0``, the
-    acceleration and the quantile levels read.
-    """
-    method = method or ("bca" if jackknife is not None else "percentile")
-    if method not in INTERVAL_METHODS:
-        raise ValueError(f"method must be one of {INTERVAL_METHODS}, got {method!r}")
-    if method == "bca" and jackknife is None:
-        raise ValueError("the BCa interval needs the jackknife values")
-    diff = _seed_mean(a) - _seed_mean(b)
-    diff = diff[np.isfinite(diff)]
-    jd = None if jackknife is None else _seed_mean(jackknife[0]) - _seed_mean(jackknife[1])
-    out: dict[str, Any] = {
-        "diff": float(point),
-        "low": math.nan,
-        "high": math.nan,
-        "method": {"bca": "BCa", "percentile": "percentile", "basic": "basic"}[method],
-        "level": level,
-        "unit": UNIT,
-        "clusters": None if jd is None else len(jd),
-        "replicates": len(diff),
-    }
-    if not len(diff) or not math.isfinite(point):
-        return out
-    q_lo, q_hi = (float(x) for x in np.quantile(diff, [(1 - level) / 2, (1 + level) / 2]))
-    out |= {"percentile_low": q_lo, "percentile_high": q_hi, "bias": float(np.mean(diff) - point)}
-    if method == "percentile":
-        out |= {"low": q_lo, "high": q_hi}
-    elif method == "basic":
-        out |= {"low": 2 * point - q_hi, "high": 2 * point - q_lo}
-    else:
-        assert jd is not None
-        lo, hi, z0, accel = bca_levels(diff, point, jd, level)
-        b_lo, b_hi = (float(x) for x in np.quantile(diff, [lo, hi]))
-        out |= {
-            "low": b_lo,
-            "high": b_hi,
-            "z0": z0,
-            "acceleration": accel,
-            "levels": [lo, hi],
-        }
-    return out
-
-
 def interval_record(config: ExpectedConfig, clusters: int, level: float = 0.95) -> dict[str, Any]:
     """How the intervals of a section or study were made (for its JSON)."""
     return {
@@ -599,113 +505,3 @@ def interval_record(config: ExpectedConfig, clusters: int, level: float = 0.95) 
         "acceleration": "leave-one-scene-out jackknife",
         "jackknife_draws": JACKKNIFE_DRAWS,
     }
-
-
-def expected_section(
-    scores: Mapping[str, np.ndarray],
-    rows: TruthRows,
-    config: ExpectedConfig | None = None,
-    differences: Sequence[tuple[str, str]] = (),
-) -> dict[str, Any]:
-    """Expected reports of every named score set (M, 3) and the BCa scene-bootstrap intervals
-    of the named differences ``(a, b)`` (a - b), per variability and
-    :data:`BOOTSTRAP_METRICS`."""
-    config = config or ExpectedConfig()
-    reports = {name: expected_report(s, rows, config) for name, s in scores.items()}
-    needed = sorted({n for pair in differences for n in pair})
-    unknown = [n for n in needed if n not in scores]
-    if unknown:
-        raise ValueError(f"differences name unknown score sets {unknown}; known: {list(scores)}")
-    reps = {n: bootstrap_replicates(scores[n], rows, config) for n in needed}
-    jack = {n: jackknife_values(scores[n], rows, config) for n in needed}
-    diffs: dict[str, Any] = {}
-    for a, b in differences:
-        diffs[f"{a} - {b}"] = {
-            var: {
-                m: difference_interval(
-                    reps[a][var][m],
-                    reps[b][var][m],
-                    headline(reports[a], var, m) - headline(reports[b], var, m),
-                    jackknife=(jack[a][var][m], jack[b][var][m]),
-                )
-                for m in BOOTSTRAP_METRICS
-            }
-            for var in VARIABILITIES
-        }
-    return {
-        "config": {
-            "draws": config.draws,
-            "seed": config.seed,
-            "min_both": config.min_both,
-            "within_weighting": WITHIN_WEIGHTING,
-            "bootstrap": config.bootstrap,
-            "bootstrap_draws": config.bootstrap_draws,
-        },
-        "interval": interval_record(config, len(rows.scene_ids)),
-        "scenes": len(rows.scene_ids),
-        "entries": [int(rows.mask[:, k].sum()) for k in range(len(VARIABILITIES))],
-        "reports": reports,
-        "differences": diffs,
-    }
-
-
-def headline(report: Mapping[str, Mapping[str, float]], var: str, metric: str) -> float:
-    """The full-test-set value of a :data:`BOOTSTRAP_METRICS` name in an expected report
-    (``auroc`` / ``auroc_within_class``: realised; ``expected_*``: expected)."""
-    key = {
-        "auroc": "realised_auroc",
-        "auroc_within_class": "realised_auroc_within_class",
-        "expected_auroc": "auroc",
-        "expected_auroc_within_class": "auroc_within_class",
-    }[metric]
-    return float(report[var][key])
-
-
-def format_expected(section: Mapping[str, Any]) -> str:
-    """Text tables of :func:`expected_section`: one line per score set, the within-class
-    sensitivity, then the differences."""
-    cols = (("auroc", "AUROC"), ("auroc_within_class", "within"), ("log_loss", "logloss"))
-    head = "".join(f" | {v[:5]} {c}" for v in VARIABILITIES for _, c in cols)
-    lines = [
-        "expected metrics against the true probabilities (Monte Carlo, "
-        f"{section['config']['draws']} draws):",
-        f"{'':26s}{head}",
-    ]
-    for name, rep in section["reports"].items():
-        cells = "".join(
-            f" | {rep[v][c]:.3f}".ljust(len(f" | {v[:5]} {s}"))
-            for v in VARIABILITIES
-            for c, s in cols
-        )
-        lines.append(f"{name[:26]:26s}{cells}")
-    lines.append(
-        "\nexpected within-class AUROC by class weighting and inclusion threshold t "
-        f"(P(both outcomes) >= t; default: {WITHIN_WEIGHTING}, "
-        f"t = {section['config']['min_both']:g}):"
-    )
-    thr = "/".join(f"{t:g}" for t in WITHIN_THRESHOLDS)
-    for name, rep in section["reports"].items():
-        parts = []
-        for v in VARIABILITIES:
-            vals = "; ".join(
-                f"{w} " + "/".join(f"{rep[v][within_key(w, t)]:.3f}" for t in WITHIN_THRESHOLDS)
-                for w in WEIGHTINGS
-            )
-            parts.append(f"{v} {vals}")
-        lines.append(f"  {name[:26]:26s} t = {thr}: " + " | ".join(parts))
-    interval = section.get("interval", {})
-    for label, per_var in section["differences"].items():
-        lines.append(
-            f"\n{label} (95% paired scene-bootstrap {interval.get('method', '')} interval, "
-            f"{interval.get('clusters', '?')} scenes, {interval.get('replicates', '?')} "
-            "replicates):"
-        )
-        for var, cells in per_var.items():
-            lines.append(
-                f"  {var:9s}"
-                + "; ".join(
-                    f"{m} {c['diff']:+.3f} [{c['low']:+.3f}, {c['high']:+.3f}]"
-                    for m, c in cells.items()
-                )
-            )
-    return "\n".join(lines)
