@@ -32,6 +32,7 @@ from vsg_sim.cli import train as train_cli
 from vsg_sim.cli.common import field_default
 from vsg_sim.data.labels import LabelConfig
 from vsg_sim.learning.experiments import Plan
+from vsg_sim.learning.experiments.real_study import RealPlan
 from vsg_sim.learning.experiments.studies import StudyPlan
 from vsg_sim.learning.training import TrainConfig
 from vsg_sim.rl.evaluation import EvalConfig
@@ -171,6 +172,15 @@ STUDY_REACH: Reach = {
     "quick": (["--quick"], True),
 }
 
+REAL_REACH: Reach = {
+    "seeds": (["--seeds", "3"], (3,)),
+    "folds": (["--folds", "3"], 3),
+    "epochs": (["--epochs", "3"], 3),
+    "patience": (["--patience", "2"], 2),
+    "bootstrap": (["--bootstrap", "20"], 20),
+    "quick": (["--quick"], True),
+}
+
 COMMANDS = [
     Command(
         "train",
@@ -254,6 +264,16 @@ COMMANDS = [
         ("expected",),
         STUDY_REACH,
         experiments_cli.FIELDS_WITHOUT_FLAGS["StudyPlan"],
+    ),
+    Command(
+        "experiments (real)",
+        experiments_cli.build_parser,
+        ["--out", "x", "--table", "real", "--real-root", "r"],
+        experiments_cli.real_plan_from_args,
+        RealPlan,
+        (),
+        REAL_REACH,
+        experiments_cli.FIELDS_WITHOUT_FLAGS["RealPlan"],
     ),
 ]
 

@@ -8,6 +8,7 @@ Example::
     python -m vsg_sim.experiments --table expected --out DIR   # expected metrics, intervals
     python -m vsg_sim.experiments --table futures --out DIR    # learning curve over K futures
     python -m vsg_sim.experiments --table context --out DIR    # factor worth, dose-response
+    python -m vsg_sim.experiments --table real --real-root DIR --out OUT  # public real metadata
 
 What each table holds and how it is scored: :mod:`vsg_sim.learning.experiments` (the studies:
 ``expected_study``, ``futures_study``, ``context_study``). ``--quick`` (the < 10 minute budget
@@ -60,6 +61,7 @@ from vsg_sim.learning.experiments.futures_study import (
     QUICK_KS,
     run_futures_study,
 )
+from vsg_sim.learning.experiments.real_study import QUICK_REAL_BOOTSTRAP, RealPlan
 from vsg_sim.learning.experiments.studies import (
     StudyPlan,
     StudyRun,
@@ -91,6 +93,12 @@ FIELDS_WITHOUT_FLAGS: dict[str, dict[str, str]] = {
         "expected.min_both": "part of the within-class AUROC's definition, not a budget",
         "expected.bootstrap_draws": "outcome draws per bootstrap replicate; set in ExpectedConfig",
         "extra": "written by the command: the data root and the command line",
+    },
+    "RealPlan": {
+        "bootstrap_seed": "one seed of the bootstrap multiplicities (paired comparisons)",
+        "validation_fraction": "the inner validation split's share; part of the protocol",
+        "level": "the interval's coverage (95%), part of the protocol",
+        "extra": "written by the command: the command line",
     },
 }
 
@@ -272,9 +280,23 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--table",
         default=None,
-        choices=STUDIES,
+        choices=(*STUDIES, "real"),
         help="a study instead of the paper tables: expected metrics with intervals, the "
-        "learning curve over futures, or context factors and strength",
+        "learning curve over futures, context factors and strength, or (real, with "
+        "--real-root) DeltaVSG against the class prior on the public real 3RScan metadata",
+    )
+    p.add_argument(
+        "--real-root",
+        type=Path,
+        default=None,
+        help="--table real: the folder with 3RScan.json and the 3DSSG subset's "
+        "relationships_validation.json (docs/learning.md says where to download them)",
+    )
+    p.add_argument(
+        "--folds",
+        type=int,
+        default=field_default(RealPlan, "folds"),
+        help=f"--table real: scene-grouped cross-validation folds ({field_default(RealPlan, 'folds')})",
     )
 
 
@@ -412,7 +434,74 @@ def run_study(args: argparse.Namespace) -> int:
     return 0
 
 
+def real_plan_from_args(args: argparse.Namespace) -> RealPlan:
+    """The :class:`RealPlan` of ``--table real``: ``--quick`` is one seed and
+    :data:`QUICK_REAL_BOOTSTRAP` replicates (the full training budget: the runs take seconds);
+    explicit flags win."""
+
+    def pick(given: Any, quick_value: Any, name: str) -> Any:
+        if given is not None:
+            return given
+        return quick_value if args.quick else field_default(RealPlan, name)
+
+    return RealPlan(
+        seeds=pick(None if args.seeds is None else parse_seeds(args.seeds), (0,), "seeds"),
+        folds=args.folds,
+        epochs=pick(args.epochs, field_default(RealPlan, "epochs"), "epochs"),
+        patience=pick(args.patience, field_default(RealPlan, "patience"), "patience"),
+        bootstrap=pick(args.bootstrap, QUICK_REAL_BOOTSTRAP, "bootstrap"),
+        quick=bool(args.quick),
+    )
+
+
+def _without_real_root(argv: Sequence[str]) -> list[str]:
+    """The command line with the ``--real-root`` folder written as ``DIR`` (the outputs name no
+    path of this machine)."""
+    out = []
+    for prev, arg in zip(["", *argv], argv, strict=False):
+        if prev == "--real-root":
+            arg = "DIR"
+        elif arg.startswith("--real-root="):
+            arg = "--real-root=DIR"
+        out.append(arg)
+    return out
+
+
+def run_real(args: argparse.Namespace) -> int:
+    """``--table real --real-root DIR``: the real-data track (vsg_sim.learning.experiments.real_study)."""
+    from vsg_sim.learning.experiments.real_data import load_real_data
+    from vsg_sim.learning.experiments.real_study import RealContext, RealRun, run_real_study
+
+    if args.table != "real" or args.real_root is None:
+        raise ValueError("--table real and --real-root DIR go together")
+    if args.executor != "local":
+        raise ValueError(
+            f"--table real runs locally; --executor {args.executor} is for Tables I-IV"
+        )
+    plan = real_plan_from_args(args)
+    out = check_writable_dir(args.out)
+    torch.set_num_threads(args.threads)
+    t0 = time.perf_counter()
+    argv = _without_real_root(args.argv)
+    plan = replace(plan, extra={"command": " ".join(["python -m vsg_sim.experiments", *argv])})
+
+    def log(msg: str) -> None:
+        if not args.quiet:
+            print(msg, file=sys.stderr, flush=True)
+
+    data = load_real_data(args.real_root)
+    counts = data.counts
+    log(f"real data {args.real_root}: {counts['references']} references, {counts['pairs']} pairs")
+    how = RealRun(out, not args.no_progress, log, args.resume, args.restart)
+    res = run_real_study(RealContext(data, plan), how)
+    print(res["markdown"])
+    print(f"wrote {out} in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.table == "real" or args.real_root is not None:
+        return run_real(args)
     if args.table is not None:
         return run_study(args)
     from vsg_sim.data.reader import load_dataset
