@@ -11,8 +11,9 @@ from typing import Any
 import numpy as np
 import pytest
 
+from tests.conftest import TINY_ROOT
 from vsg_sim.cli import experiments
-from vsg_sim.data import DatasetError, default_taxonomy
+from vsg_sim.data import DatasetError, LabelConfig, default_taxonomy, load_dataset, pair_labels
 from vsg_sim.data.labels import INSTANCE, POSITION, STATE
 from vsg_sim.learning.embedding import EDGE_GEOMETRY_DIM, fit_embedding
 from vsg_sim.learning.experiments.real_data import (
@@ -210,6 +211,7 @@ def _bad_roots(tmp_path: Path) -> Iterator[tuple[Path, str]]:
     uncovered = write_metadata(tmp_path / "uncovered")
     (uncovered / SUBSET_FILES[0]).write_text(json.dumps({"scans": []}))
     yield uncovered, SUBSET_FILES[0]
+    yield TINY_ROOT, "no validation reference"  # a 3RScan-format folder without validation
 
 
 def test_bad_inputs_are_one_line_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -223,6 +225,27 @@ def test_bad_inputs_are_one_line_errors(tmp_path: Path, capsys: pytest.CaptureFi
     for argv in (["--table", "real"], ["--real-root", str(tmp_path), "--table", "expected"]):
         assert experiments.main([*argv, "--out", str(tmp_path)]) == 2
         assert "--real-root" in capsys.readouterr().err
+
+
+def test_a_3rscan_format_folder_is_reduced_to_classes_and_relations(synthetic_root: Path) -> None:
+    data = load_real_data(synthetic_root)
+    assert data.source.startswith("3RScan-format folder")
+    assert set(data.files) == {"3RScan.json", "objects.json", "relationships.json"}
+    full = load_dataset(synthetic_root, splits=("validation",)).split("validation")
+    assert data.reference_ids == [s.scene_id for s in full] and full
+    for scene, orig in zip(data.scenes, full, strict=True):
+        ref, o = scene.reference, orig.reference
+        assert (ref.objects.instance_ids == o.objects.instance_ids).all()
+        assert (ref.relationships.predicates == o.relationships.predicates).all()
+        assert not ref.objects.attributes.any() and not any(ref.objects.states)
+        for rescan in orig.rescans:  # the real labels: 3RScan's lists, non-structural objects
+            y, mask = real_labels(scene, rescan.scan_id, data.taxonomy)
+            lab = pair_labels(
+                orig, orig.scene_id, rescan.scan_id, LabelConfig(position_rule="annotated")
+            )
+            keep = mask[:, INSTANCE]
+            cols = [POSITION, INSTANCE]
+            assert (y[keep][:, cols] == lab.y[keep][:, cols]).all() and not mask[:, STATE].any()
 
 
 def _independent_counts(root: Path) -> dict[str, int]:

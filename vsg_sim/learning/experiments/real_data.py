@@ -29,6 +29,13 @@ non-structural objects are labelled (:func:`inspectable_rows`, the env's rule: n
 ceiling, not a structural class of the taxonomy); structural objects stay in the graph as
 nodes (walls and floors carry ``attached to`` / ``standing on`` relations). Short-form rescans
 (the test split) have no ``removed`` list; they are skipped and counted.
+
+**A 3RScan-format folder instead** (``DIR/3RScan.json`` and ``DIR/3DSSG/objects.json``, no
+subset file: a synthetic set of ``python -m vsg_sim.data generate``, or the full release): its
+validation references are read with :func:`vsg_sim.data.load_dataset` and reduced to exactly
+what the public files hold (classes and relations; boxes, attributes and states dropped), so
+the same protocol measures what it can detect at this size on data whose within-class context
+is known (the generator's), or absent (``generate --context-strength 0``).
 """
 
 from __future__ import annotations
@@ -45,7 +52,12 @@ import torch
 from numpy.typing import NDArray
 from torch_geometric.data import Data
 
-from vsg_sim.data.formats import DatasetError, DatasetWarning
+from vsg_sim.data.formats import (
+    OBJECTS_FILE,
+    RELATIONSHIPS_FILE,
+    DatasetError,
+    DatasetWarning,
+)
 from vsg_sim.data.labels import INSTANCE, POSITION, LabelConfig, pair_labels
 from vsg_sim.data.rescans import read_scenes_index
 from vsg_sim.data.scene import ObjectSet, Relationships, Scan, Scene
@@ -91,13 +103,15 @@ class RealData:
             scan and one rescan per full-form rescan (the reference's objects less the removed
             ones; no relationships); rescans are never a model input.
         taxonomy: what the class ids refer to.
-        files: file name -> sha256 of the two files read (a resumed run must read the same).
+        files: file name -> sha256 of the files read (a resumed run must read the same).
+        source: which layout was read (module docstring).
         counts: aggregate counts (module docstring; :func:`real_counts`).
     """
 
     scenes: tuple[Scene, ...]
     taxonomy: Taxonomy
     files: dict[str, str]
+    source: str = "public 3RScan.json and 3DSSG subset (validation)"
     counts: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -106,8 +120,8 @@ class RealData:
 
 
 def find_real_files(root: Path | str) -> tuple[Path, Path]:
-    """``(3RScan.json, the subset file)`` under ``root``; a missing one is a
-    :class:`DatasetError` naming it and where to download it."""
+    """``(3RScan.json, the subset file or 3DSSG/objects.json)`` under ``root`` (module
+    docstring); a missing one is a :class:`DatasetError` naming it and where to download it."""
     root = Path(root)
     if not root.is_dir():
         raise DatasetError(f"{root}: not a folder (--real-root needs the folder of the files)")
@@ -117,12 +131,13 @@ def find_real_files(root: Path | str) -> tuple[Path, Path]:
             f"{scenes}: file not found (3RScan.json is on the 3RScan project page, "
             "https://waldjohannau.github.io/RIO/)"
         )
-    for name in SUBSET_FILES:
+    for name in (*SUBSET_FILES, OBJECTS_FILE):
         if (root / name).is_file():
             return scenes, root / name
     raise DatasetError(
-        f"{root / SUBSET_FILES[0]}: file not found (nor {', '.join(SUBSET_FILES[1:])}); the "
-        "3DSSG subset is on the 3DSSG project page, https://3dssg.github.io/"
+        f"{root / SUBSET_FILES[0]}: file not found (nor {', '.join(SUBSET_FILES[1:])}, nor a "
+        f"3RScan-format {OBJECTS_FILE}); the 3DSSG subset is on the 3DSSG project page, "
+        "https://3dssg.github.io/"
     )
 
 
@@ -206,15 +221,10 @@ def _digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def load_real_data(root: Path | str, taxonomy: Taxonomy | None = None) -> RealData:
-    """Read and label the public real metadata under ``root`` (module docstring).
-
-    Raises:
-        DatasetError: a file is missing or malformed (one line naming it), or the subset
-            covers no reference of ``3RScan.json``.
-    """
-    taxonomy = taxonomy or default_taxonomy()
-    scenes_path, subset_path = find_real_files(root)
+def _subset_scenes(
+    scenes_path: Path, subset_path: Path, taxonomy: Taxonomy
+) -> tuple[list[Scene], int]:
+    """The covered references of the public files, and the short-form rescans skipped."""
     with warnings.catch_warnings():
         # a rigid object listed twice with two motions: the motions are not used here
         warnings.simplefilter("ignore", DatasetWarning)
@@ -233,14 +243,56 @@ def load_real_data(root: Path | str, taxonomy: Taxonomy | None = None) -> RealDa
             f"{subset_path}: covers no reference scan of {scenes_path} that has a full-form "
             "rescan (moved / removed lists); is it the validation subset?"
         )
-    data = RealData(
-        tuple(scenes),
-        taxonomy,
-        {scenes_path.name: _digest(scenes_path), subset_path.name: _digest(subset_path)},
-    )
+    return scenes, skipped_short
+
+
+def _dataset_scenes(root: Path, taxonomy: Taxonomy) -> tuple[list[Scene], int]:
+    """The validation references of a 3RScan-format folder, reduced to classes and relations."""
+    from vsg_sim.data.reader import load_dataset
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DatasetWarning)
+        dataset = load_dataset(root, taxonomy, splits=("validation",))
+    scenes, skipped_short = [], 0
+    for scene in dataset.split("validation"):
+        o = scene.reference.objects
+        entry = {"reference": scene.scene_id, "type": scene.split, "rescans": scene.annotations}
+        skipped_short += sum(a.form != "full" for a in scene.annotations)
+        reduced = _scene(
+            entry, (o.instance_ids, o.class_ids, scene.reference.relationships), taxonomy
+        )
+        if reduced is not None:
+            scenes.append(reduced)
+    if not scenes:
+        raise DatasetError(
+            f"{root / SCENES_FILE}: no validation reference with a full-form rescan (moved / "
+            "removed lists)"
+        )
+    return scenes, skipped_short
+
+
+def load_real_data(root: Path | str, taxonomy: Taxonomy | None = None) -> RealData:
+    """Read and label the public real metadata under ``root``, or the validation references
+    of a 3RScan-format folder (module docstring).
+
+    Raises:
+        DatasetError: a file is missing or malformed (one line naming it), or no reference
+            with a full-form rescan is covered.
+    """
+    taxonomy = taxonomy or default_taxonomy()
+    scenes_path, graphs_path = find_real_files(root)
+    if graphs_path.name == Path(OBJECTS_FILE).name:
+        scenes, skipped = _dataset_scenes(Path(root), taxonomy)
+        source = "3RScan-format folder (its validation references, classes and relations only)"
+        read = [scenes_path, graphs_path, Path(root) / RELATIONSHIPS_FILE]
+    else:
+        scenes, skipped = _subset_scenes(scenes_path, graphs_path, taxonomy)
+        source = "public 3RScan.json and 3DSSG subset (validation)"
+        read = [scenes_path, graphs_path]
+    data = RealData(tuple(scenes), taxonomy, {p.name: _digest(p) for p in read}, source)
     counts = real_counts(data)
-    counts["short_form_rescans_skipped"] = skipped_short
-    return RealData(data.scenes, taxonomy, data.files, counts)
+    counts["short_form_rescans_skipped"] = skipped
+    return RealData(data.scenes, taxonomy, data.files, source, counts)
 
 
 def real_labels(

@@ -181,6 +181,7 @@ def _differences(
                 "low": lo,
                 "high": hi,
                 "replicates": n,
+                "replicate_mean": float(np.mean(rep[np.isfinite(rep)])) if n else None,
                 "excludes_zero": bool(lo is not None and hi is not None and (lo > 0 or hi < 0)),
             }
     return out
@@ -238,14 +239,19 @@ def real_markdown(result: Mapping[str, Any]) -> str:
         )
     cov = result["within_class"]["coverage"]
     parts = [
-        "### Real data: DeltaVSG and the class prior on the public 3RScan / 3DSSG metadata",
+        "### Classes and relations only: DeltaVSG and the class prior "
+        + (
+            "on the public 3RScan / 3DSSG metadata"
+            if result["data"]["source"].startswith("public")
+            else "on a 3RScan-format folder's validation references"
+        ),
         "",
-        f"{counts['references']} references of the public 3DSSG subset, {counts['pairs']} "
+        f"Data: {result['data']['source']}. {counts['references']} references, {counts['pairs']} "
         f"reference -> rescan pairs, {counts['objects']} non-structural objects; "
         f"{counts['position']['entries']} position entries ({counts['position']['positives']} "
         f"moved), {counts['instance']['entries']} instance entries "
         f"({counts['instance']['positives']} removed). Classes and relations only (no geometry "
-        "is public); state changes are not in 3RScan.json.",
+        "is public; none is used); state changes are not in 3RScan.json.",
         "",
         f"Scene-grouped {plan['folds']}-fold cross-validation over references, seeds "
         f"{plan['seeds']} (each deals its own folds); DeltaVSG early-stopped and calibrated on "

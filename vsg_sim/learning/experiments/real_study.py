@@ -404,7 +404,7 @@ def results_document(
     return {
         "table": "real",
         "command": plan.extra.get("command"),
-        "data": {"files": data.files, "counts": data.counts},
+        "data": {"source": data.source, "files": data.files, "counts": data.counts},
         "plan": plan.to_json(),
         "embedding": dict(REAL_EMBEDDING.__dict__),
         "labels": {
