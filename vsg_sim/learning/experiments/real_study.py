@@ -3,7 +3,11 @@
 The data (:mod:`~vsg_sim.learning.experiments.real_data`): the reference -> rescan pairs of
 the 3RScan references that the public 3DSSG subset covers (47 validation references), their
 scene graphs (classes and relations, no geometry) and the real moved / removed labels of
-``3RScan.json``.
+``3RScan.json``; or the validation references of a 3RScan-format folder reduced to the same
+(a synthetic set: what the protocol detects at this size where the context is known).
+
+Models (:data:`REAL_MODELS`): DeltaVSG, ``deltavsg_prior`` (ours: DeltaVSG on top of the class
+prior's log-odds) and the class prior; every model is compared with the class prior.
 
 Protocol, per training seed (:class:`RealPlan`):
 
@@ -25,7 +29,7 @@ pairs formed inside a group, group AUROCs averaged weighted by entries over the 
 show both outcomes) with **(class, fold)** as the group: scores of different folds come from
 different models, and a class prior fitted without the held-out fold ranks the folds of one
 class against their own rates (a leave-out bias below 0.5); inside a (class, fold) group the
-class prior ties, exactly 0.5. Mean +- std over the seeds; the difference DeltaVSG - class
+class prior ties, exactly 0.5. Mean +- std over the seeds; each difference model - class
 prior with a **paired percentile bootstrap over references** (clusters: a resampled
 reference brings all its pairs and objects; the same seeded multiplicities for both models and
 every seed; the replicate statistic is the seed-mean difference).
