@@ -25,7 +25,7 @@ only): **position** = listed in the rescan's ``rigid`` list (defined where the o
 **instance** = listed in its ``removed`` list. An object of the lists that the subset graph
 lacks is not labelled (counted in :attr:`RealData.counts`). **State** changes are not in
 ``3RScan.json`` (and the subset has no states): that column is never defined. Only
-non-structural objects are labelled (:func:`inspectable_rows`, the env's rule: not floor or
+non-structural objects are labelled (:func:`inspectable_mask`, the env's rule: not floor or
 ceiling, not a structural class of the taxonomy); structural objects stay in the graph as
 nodes (walls and floors carry ``attached to`` / ``standing on`` relations). Short-form rescans
 (the test split) have no ``removed`` list; they are skipped and counted.
@@ -187,7 +187,7 @@ def placeholder_objects(
     )
 
 
-def inspectable_rows(objects: ObjectSet, taxonomy: Taxonomy) -> NDArray[np.bool_]:
+def inspectable_mask(objects: ObjectSet, taxonomy: Taxonomy) -> NDArray[np.bool_]:
     """(N,) bool: the non-structural objects (not floor or ceiling, not a structural class),
     the objects the env's robot inspects (``envs.episodes``) and the track labels."""
     return np.array(
@@ -301,7 +301,7 @@ def real_labels(
     """(N, 3) labels and masks of the reference -> ``rescan_id`` pair, masked to the
     non-structural objects (module docstring)."""
     lab = pair_labels(scene, scene.scene_id, rescan_id, REAL_LABELS)
-    mask = lab.mask & inspectable_rows(scene.reference.objects, taxonomy)[:, None]
+    mask = lab.mask & inspectable_mask(scene.reference.objects, taxonomy)[:, None]
     return lab.y & mask, mask
 
 
@@ -312,7 +312,7 @@ def real_counts(data: RealData) -> dict[str, Any]:
     unlabelled = {"moved": 0, "removed": 0}
     for scene in data.scenes:
         ref = scene.reference.objects
-        objects += int(inspectable_rows(ref, data.taxonomy).sum())
+        objects += int(inspectable_mask(ref, data.taxonomy).sum())
         for rescan, ann in zip(scene.rescans, scene.annotations, strict=True):
             y, mask = real_labels(scene, rescan.scan_id, data.taxonomy)
             entries_pos += int(mask[:, POSITION].sum())
