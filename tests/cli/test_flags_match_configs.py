@@ -27,6 +27,7 @@ from vsg_sim.benchmark.protocol import PROTOCOLS
 from vsg_sim.cli import benchmark as benchmark_cli
 from vsg_sim.cli import data as data_cli
 from vsg_sim.cli import experiments as experiments_cli
+from vsg_sim.cli import experiments_args
 from vsg_sim.cli import rl as rl_cli
 from vsg_sim.cli import train as train_cli
 from vsg_sim.cli.common import field_default
@@ -251,31 +252,31 @@ COMMANDS = [
         "experiments (tables)",
         experiments_cli.build_parser,
         ["--out", "x"],
-        experiments_cli.plan_from_args,
+        experiments_args.plan_from_args,
         Plan,
         (),
         PLAN_REACH,
-        experiments_cli.FIELDS_WITHOUT_FLAGS["Plan"],
+        experiments_args.FIELDS_WITHOUT_FLAGS["Plan"],
     ),
     Command(
         "experiments (studies)",
         experiments_cli.build_parser,
         ["--out", "x", "--table", "expected"],
-        experiments_cli.study_plan_from_args,
+        experiments_args.study_plan_from_args,
         StudyPlan,
         ("expected",),
         STUDY_REACH,
-        experiments_cli.FIELDS_WITHOUT_FLAGS["StudyPlan"],
+        experiments_args.FIELDS_WITHOUT_FLAGS["StudyPlan"],
     ),
     Command(
         "experiments (real)",
         experiments_cli.build_parser,
         ["--out", "x", "--table", "real", "--real-root", "r"],
-        experiments_cli.real_plan_from_args,
+        experiments_args.real_plan_from_args,
         RealPlan,
         (),
         REAL_REACH,
-        experiments_cli.FIELDS_WITHOUT_FLAGS["RealPlan"],
+        experiments_args.FIELDS_WITHOUT_FLAGS["RealPlan"],
     ),
 ]
 

@@ -8,8 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from vsg_sim.cli import experiments
+from vsg_sim.cli import experiments, experiments_args
 from vsg_sim.learning.embedding import TAU_PERCENTILES, VARIABILITIES
+from vsg_sim.learning.experiments import QUICK_EPOCHS, QUICK_SKIP, TABLE1_MODELS
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -140,11 +141,11 @@ def test_bad_values(
 
 def test_quick_plan() -> None:
     args = experiments.build_parser().parse_args(["--quick", "--out", "x"])
-    plan = experiments.plan_from_args(args)
+    plan = experiments_args.plan_from_args(args)
     assert plan.seeds == (0,) and plan.quick
-    assert plan.epochs == experiments.QUICK_EPOCHS
-    assert set(plan.skipped) == set(experiments.QUICK_SKIP)
-    assert set(plan.models) | set(plan.skipped) == set(experiments.TABLE1_MODELS)
+    assert plan.epochs == QUICK_EPOCHS
+    assert set(plan.skipped) == set(QUICK_SKIP)
+    assert set(plan.models) | set(plan.skipped) == set(TABLE1_MODELS)
 
 
 def test_an_interrupted_run_resumes_to_the_same_tables(

@@ -38,28 +38,35 @@ import time
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
 import torch
 
 from vsg_sim.cli.common import field_default, run_command
 from vsg_sim.cli.executors import add_executor_arguments, executor_config_from_args
+from vsg_sim.cli.experiments_args import (
+    QUICK_BOOTSTRAP,
+    QUICK_DRAWS,
+    STUDIES,
+    parse_numbers,
+    parse_seeds,
+    plan_default,
+    plan_from_args,
+    real_plan_from_args,
+    study_default,
+    study_models,
+    study_plan_from_args,
+    without_real_root,
+)
 from vsg_sim.data.fileio import check_writable_dir
 from vsg_sim.learning.embedding import EDGE_RELATIONS
-from vsg_sim.learning.expected import ExpectedConfig
 from vsg_sim.learning.experiments import (
-    ORACLE,
     QUICK_EPOCHS,
     QUICK_PATIENCE,
-    QUICK_SKIP,
     QUICK_TRAIN_PAIRS,
-    TABLE1_MODELS,
-    Plan,
     run_experiments,
     seed_everything,
 )
 from vsg_sim.learning.experiments.context_study import (
-    CONTEXT_MODELS,
     QUICK_STRENGTHS,
     STRENGTHS,
     run_context_study,
@@ -67,201 +74,17 @@ from vsg_sim.learning.experiments.context_study import (
 from vsg_sim.learning.experiments.expected_study import run_expected_study
 from vsg_sim.learning.experiments.futures_study import (
     FUTURES_KS,
-    FUTURES_MODELS,
     QUICK_KS,
     run_futures_study,
 )
-from vsg_sim.learning.experiments.real_study import QUICK_REAL_BOOTSTRAP, RealPlan
+from vsg_sim.learning.experiments.real_study import RealPlan
 from vsg_sim.learning.experiments.studies import (
-    StudyPlan,
     StudyRun,
     load_study_data,
 )
-from vsg_sim.learning.models import model_class
 from vsg_sim.learning.selection import SCORED_SPLITS, final_row_note
-from vsg_sim.learning.training import PAIR_SETS, TrainConfig
+from vsg_sim.learning.training import PAIR_SETS
 from vsg_sim.runtime import make_executor
-
-STUDIES: tuple[str, ...] = ("expected", "futures", "context")
-#: Models of the studies under --quick.
-QUICK_STUDY_MODELS: dict[str, tuple[str, ...]] = {
-    "expected": ("deltavsg", "mlp", "class_prior"),
-    "futures": ("deltavsg", "class_prior"),
-    "context": ("deltavsg", "class_prior"),
-}
-QUICK_DRAWS = 1000
-QUICK_BOOTSTRAP = 200
-#: Fields of :class:`Plan` (paper tables) and :class:`StudyPlan` (``--table``) that no flag
-#: sets, and why; every other field has a flag whose default is the field's
-#: (``tests/cli/test_flags_match_configs.py`` checks both).
-FIELDS_WITHOUT_FLAGS: dict[str, dict[str, str]] = {
-    "Plan": {
-        "skipped": "derived: the Table I models --quick leaves out (QUICK_SKIP)",
-        "extra": "written by the command: the data root and the command line",
-    },
-    "StudyPlan": {
-        "expected.seed": "one seed for every model's draws and bootstrap (paired comparisons)",
-        "expected.min_both": "part of the within-class AUROC's definition, not a budget",
-        "expected.bootstrap_draws": "outcome draws per bootstrap replicate; set in ExpectedConfig",
-        "extra": "written by the command: the data root and the command line",
-    },
-    "RealPlan": {
-        "bootstrap_seed": "one seed of the bootstrap multiplicities (paired comparisons)",
-        "validation_fraction": "the inner validation split's share; part of the protocol",
-        "level": "the interval's coverage (95%), part of the protocol",
-        "extra": "written by the command: the command line",
-    },
-}
-
-
-def _plan_default(name: str) -> Any:
-    return field_default(Plan, name)
-
-
-def _study_default(name: str) -> Any:
-    return field_default(StudyPlan, name)
-
-
-def parse_seeds(text: str, flag: str = "--seeds") -> tuple[int, ...]:
-    """``"0,1,2"`` -> ``(0, 1, 2)``; raises ValueError on anything else or duplicates."""
-    try:
-        seeds = tuple(int(s) for s in text.split(",") if s.strip())
-    except ValueError:
-        raise ValueError(f"{flag} expects comma-separated integers, got {text!r}") from None
-    if not seeds:
-        raise ValueError(f"{flag} needs at least one seed")
-    if len(set(seeds)) != len(seeds):
-        raise ValueError(f"{flag} has duplicates: {text!r}")
-    if any(s < 0 for s in seeds):
-        raise ValueError(f"{flag} seeds must be >= 0, got {text!r}")
-    return seeds
-
-
-def parse_models(text: str) -> tuple[str, ...]:
-    """Comma-separated registry names; unknown names raise with the known names listed."""
-    names = tuple(s.strip() for s in text.split(",") if s.strip())
-    if not names:
-        raise ValueError("--models needs at least one model")
-    for name in names:
-        model_class(name)  # raises ModelError listing the known models
-        if name == ORACLE:
-            raise ValueError(
-                f"{ORACLE} is added to Table I automatically on synthetic data; "
-                f"choose among {', '.join(TABLE1_MODELS)}"
-            )
-    return names
-
-
-def parse_tables(text: str) -> tuple[str, ...]:
-    """``"1,2"`` -> ``("table1", "table2")``."""
-    out = []
-    for part in (s.strip() for s in text.split(",") if s.strip()):
-        key = part if part.startswith("table") else f"table{part}"
-        if key not in ("table1", "table2", "table3", "table4"):
-            raise ValueError(f"unknown table {part!r}; choose among 1, 2, 3, 4")
-        out.append(key)
-    if not out:
-        raise ValueError("--tables needs at least one table")
-    return tuple(dict.fromkeys(out))
-
-
-def parse_numbers(text: str, flag: str, kind: type = int) -> tuple[Any, ...]:
-    """``"1,2,4"`` -> ``(1, 2, 4)`` (``kind`` int or float); raises ValueError naming ``flag``."""
-    try:
-        vals = tuple(kind(s) for s in text.split(",") if s.strip())
-    except ValueError:
-        raise ValueError(f"{flag} expects comma-separated numbers, got {text!r}") from None
-    if not vals or len(set(vals)) != len(vals):
-        raise ValueError(f"{flag} needs distinct values, got {text!r}")
-    return vals
-
-
-def training_budget(
-    args: argparse.Namespace, plan: type = Plan
-) -> tuple[tuple[int, ...], int, int]:
-    """(seeds, max epochs, patience): explicit flags, else the ``--quick`` defaults, else the
-    defaults of ``plan`` (:class:`Plan` or :class:`StudyPlan`)."""
-    quick = bool(args.quick)
-
-    def pick(given: Any, quick_value: Any, name: str) -> Any:
-        if given is not None:
-            return given
-        return quick_value if quick else field_default(plan, name)
-
-    seeds = pick(None if args.seeds is None else parse_seeds(args.seeds), (0,), "seeds")
-    return (
-        seeds,
-        pick(args.epochs, QUICK_EPOCHS, "epochs"),
-        pick(args.patience, QUICK_PATIENCE, "patience"),
-    )
-
-
-def study_plan_from_args(args: argparse.Namespace) -> StudyPlan:
-    """The :class:`StudyPlan` of ``--table`` (``--quick`` defaults, explicit flags win)."""
-    quick = bool(args.quick)
-    seeds, epochs, patience = training_budget(args, StudyPlan)
-    default: ExpectedConfig = _study_default("expected")
-    expected = replace(
-        default,
-        draws=args.draws if args.draws is not None else (QUICK_DRAWS if quick else default.draws),
-        bootstrap=args.bootstrap
-        if args.bootstrap is not None
-        else (QUICK_BOOTSTRAP if quick else default.bootstrap),
-    )
-    return StudyPlan(
-        seeds=seeds,
-        epochs=epochs,
-        patience=patience,
-        futures=args.futures,
-        pairs=args.pairs,
-        edge_relations=args.edge_relations,
-        expected=expected,
-        split=args.split if args.split is not None else _study_default("split"),
-        quick=quick,
-    )
-
-
-def study_models(args: argparse.Namespace) -> tuple[str, ...]:
-    if args.models is not None:
-        return parse_models(args.models)
-    if args.quick:
-        return QUICK_STUDY_MODELS[args.table]
-    return {"expected": TABLE1_MODELS, "futures": FUTURES_MODELS, "context": CONTEXT_MODELS}[
-        args.table
-    ]
-
-
-def plan_from_args(args: argparse.Namespace) -> Plan:
-    """The :class:`Plan` of the parsed command line (``--quick`` defaults, explicit flags win)."""
-    quick = bool(args.quick)
-    seeds, epochs, patience = training_budget(args)
-    if args.models is not None:
-        models = parse_models(args.models)
-        skipped: tuple[str, ...] = ()
-    elif quick:
-        models = tuple(m for m in _plan_default("models") if m not in QUICK_SKIP)
-        skipped = tuple(m for m in _plan_default("models") if m in QUICK_SKIP)
-    else:
-        models, skipped = _plan_default("models"), _plan_default("skipped")
-    max_pairs = args.max_train_pairs
-    if max_pairs is None and quick:
-        max_pairs = QUICK_TRAIN_PAIRS
-    if max_pairs is not None and max_pairs < 1:
-        raise ValueError(f"--max-train-pairs must be >= 1, got {max_pairs}")
-    tables = parse_tables(args.tables)
-    # validate the budget early (TrainConfig raises on bad values)
-    TrainConfig(epochs=epochs, patience=patience)
-    return Plan(
-        seeds=seeds,
-        models=models,
-        skipped=skipped,
-        tables=tables,
-        epochs=epochs,
-        patience=patience,
-        max_train_pairs=max_pairs,
-        split=args.split if args.split is not None else _plan_default("split"),
-        quick=quick,
-    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -277,27 +100,27 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _add_run_arguments(p: argparse.ArgumentParser) -> None:
     """What to produce: output, data, the paper tables or a study, the models."""
-    tables = ",".join(t.removeprefix("table") for t in _plan_default("tables"))
+    tables = ",".join(t.removeprefix("table") for t in plan_default("tables"))
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--data", type=Path, default=None, help="data set root (default: synthetic)")
     p.add_argument("--quick", action="store_true", help="the < 10 minute budget (module doc)")
     p.add_argument(
         "--seeds",
         default=None,
-        help=f"comma-separated seeds ({','.join(map(str, _plan_default('seeds')))}; --quick: 0)",
+        help=f"comma-separated seeds ({','.join(map(str, plan_default('seeds')))}; --quick: 0)",
     )
     p.add_argument(
         "--models",
         default=None,
-        help=f"Table I models, comma-separated ({','.join(_plan_default('models'))})",
+        help=f"Table I models, comma-separated ({','.join(plan_default('models'))})",
     )
     p.add_argument("--tables", default=tables, help=f"which paper tables ({tables})")
     p.add_argument(
         "--split",
         default=None,
         choices=SCORED_SPLITS,
-        help=f"split scored: studies {_study_default('split')} (they compare settings), "
-        f"Tables I-IV {_plan_default('split')} (as the paper); test is for the final row only",
+        help=f"split scored: studies {study_default('split')} (they compare settings), "
+        f"Tables I-IV {plan_default('split')} (as the paper); test is for the final row only",
     )
     p.add_argument(
         "--data-seeds",
@@ -330,8 +153,8 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
 
 def _add_study_arguments(g: argparse._ArgumentGroup) -> None:
     """The setting and scoring of the studies (``--table``)."""
-    futures, pairs = _study_default("futures"), _study_default("pairs")
-    relations, expected = _study_default("edge_relations"), _study_default("expected")
+    futures, pairs = study_default("futures"), study_default("pairs")
+    relations, expected = study_default("edge_relations"), study_default("expected")
     g.add_argument(
         "--futures",
         type=int,
@@ -370,7 +193,7 @@ def _add_study_arguments(g: argparse._ArgumentGroup) -> None:
 
 def _add_budget_arguments(g: argparse._ArgumentGroup) -> None:
     """Epochs, patience and training pairs (``None``: the ``--quick`` or full default)."""
-    epochs, patience = _plan_default("epochs"), _plan_default("patience")
+    epochs, patience = plan_default("epochs"), plan_default("patience")
     g.add_argument(
         "--epochs", type=int, default=None, help=f"max epochs ({epochs}; quick {QUICK_EPOCHS})"
     )
@@ -514,39 +337,6 @@ def run_replicated(args: argparse.Namespace) -> int:
     return 0
 
 
-def real_plan_from_args(args: argparse.Namespace) -> RealPlan:
-    """The :class:`RealPlan` of ``--table real``: ``--quick`` is one seed and
-    :data:`QUICK_REAL_BOOTSTRAP` replicates (the full training budget: the runs take seconds);
-    explicit flags win."""
-
-    def pick(given: Any, quick_value: Any, name: str) -> Any:
-        if given is not None:
-            return given
-        return quick_value if args.quick else field_default(RealPlan, name)
-
-    return RealPlan(
-        seeds=pick(None if args.seeds is None else parse_seeds(args.seeds), (0,), "seeds"),
-        folds=args.folds,
-        epochs=pick(args.epochs, field_default(RealPlan, "epochs"), "epochs"),
-        patience=pick(args.patience, field_default(RealPlan, "patience"), "patience"),
-        bootstrap=pick(args.bootstrap, QUICK_REAL_BOOTSTRAP, "bootstrap"),
-        quick=bool(args.quick),
-    )
-
-
-def _without_real_root(argv: Sequence[str]) -> list[str]:
-    """The command line with the ``--real-root`` folder written as ``DIR`` (the outputs name no
-    path of this machine)."""
-    out = []
-    for prev, arg in zip(["", *argv], argv, strict=False):
-        if prev == "--real-root":
-            arg = "DIR"
-        elif arg.startswith("--real-root="):
-            arg = "--real-root=DIR"
-        out.append(arg)
-    return out
-
-
 def run_real(args: argparse.Namespace) -> int:
     """``--table real --real-root DIR``: the real-data track (vsg_sim.learning.experiments.real_study)."""
     from vsg_sim.learning.experiments.real_data import load_real_data
@@ -562,7 +352,7 @@ def run_real(args: argparse.Namespace) -> int:
     out = check_writable_dir(args.out)
     torch.set_num_threads(args.threads)
     t0 = time.perf_counter()
-    argv = _without_real_root(args.argv)
+    argv = without_real_root(args.argv)
     plan = replace(plan, extra={"command": " ".join(["python -m vsg_sim.experiments", *argv])})
 
     def log(msg: str) -> None:
