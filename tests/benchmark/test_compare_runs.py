@@ -24,10 +24,11 @@ def _script() -> ModuleType:
 def _write_run(folder: Path, distances: dict[str, list[float]]) -> Path:
     folder.mkdir()
     episodes = [
-        {"planner": planner, "pair": t, "n": 1, "distance": d, "success": True}
+        {"planner": planner, "pair": t, "n": 1, "distance": d, "success": True,
+         "scene_id": f"scene{t % 5}"}
         for planner, ds in distances.items()
         for t, d in enumerate(ds)
-    ]
+    ]  # fmt: skip
     (folder / "results.json").write_text(json.dumps({"episodes": episodes}))
     return folder
 
@@ -39,11 +40,21 @@ def test_a_planner_that_drives_less_in_run_a_gets_a_positive_difference(tmp_path
     a = _write_run(tmp_path / "a", {"coverage": cov, "oracle": ora, "vsg": [c - 2.0 for c in cov]})
     b = _write_run(tmp_path / "b", {"coverage": cov, "oracle": ora, "vsg": [c - 1.0 for c in cov]})
     mod = _script()
-    share, metres = mod.compare(
-        mod.load_distances(a), mod.load_distances(b), "vsg", np.random.default_rng(0)
-    )
+    da = mod.load_distances(a)
+    boot = mod.trial_bootstrap(da, mod.load_scenes(a), np.random.default_rng(0))
+    share, metres = mod.compare(da, mod.load_distances(b), "vsg", boot)
     assert share.value == pytest.approx(1.0 / 3.0)  # 1 m of the 3 m possible, every trial
     assert metres.value == pytest.approx(1.0) and metres.low > 0.0
+    assert (boot.clusters, metres.scenes, metres.trials) == (5, 5, 40)
+
+
+def test_main_prints_the_scene_clustered_method(tmp_path: Path, capsys) -> None:
+    cov = [5.0, 6.0, 7.0, 8.0]
+    a = _write_run(tmp_path / "a", {"coverage": cov, "oracle": [1.0] * 4, "vsg": [3.0] * 4})
+    b = _write_run(tmp_path / "b", {"coverage": cov, "oracle": [1.0] * 4, "vsg": [4.0] * 4})
+    assert _script().main([str(a), str(b), "--planners", "vsg"]) == 0
+    out = capsys.readouterr().out
+    assert "scene-clustered" in out and "4 scenes, 4 trials" in out
 
 
 def test_runs_of_different_trials_are_refused(tmp_path: Path) -> None:
@@ -54,5 +65,7 @@ def test_runs_of_different_trials_are_refused(tmp_path: Path) -> None:
         tmp_path / "b", {"coverage": [5.0, 7.0], "oracle": [1.0, 1.0], "vsg": [2.0, 3.0]}
     )
     mod = _script()
+    da = mod.load_distances(a)
+    boot = mod.trial_bootstrap(da, mod.load_scenes(a), np.random.default_rng(0))
     with pytest.raises(SystemExit, match="not the same trials"):
-        mod.compare(mod.load_distances(a), mod.load_distances(b), "vsg", np.random.default_rng(0))
+        mod.compare(da, mod.load_distances(b), "vsg", boot)

@@ -7,6 +7,10 @@ A change that alters an episode on purpose regenerates them::
     VSG_SIM_WRITE_GOLDEN=1 python -m pytest tests/benchmark/test_golden.py
 
 and says why in the CHANGELOG. Timings, paths and the run's own facts are not compared.
+The two pairs of every golden run come from one scene, so their scene-clustered intervals are
+``null`` (one scene shows no spread between scenes); the intervals themselves are tested in
+``tests/benchmark/test_metrics.py``. Issue 20 regenerated the files for the intervals alone:
+episodes and point estimates were unchanged.
 """
 
 from __future__ import annotations

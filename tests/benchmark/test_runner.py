@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from vsg_sim.benchmark import BenchmarkConfig, BenchmarkError, run_benchmark
-from vsg_sim.benchmark.metrics import saving_fraction, share_shorter, speedups
 from vsg_sim.cli.benchmark import main, parse_n
 from vsg_sim.cli.review import main as review_main
 from vsg_sim.learning.prediction import DEFAULT_CHECKPOINT
@@ -122,20 +121,6 @@ def test_bad_input_fails_before_work(tmp_path: Path, capsys) -> None:
     blocker.write_text("x")
     assert main(["--out", str(blocker / "sub"), "--planners", "coverage"]) == 2
     assert "cannot create output folder" in capsys.readouterr().err
-
-
-def test_metrics_on_known_numbers() -> None:
-    rng = np.random.default_rng(0)
-    cov = np.array([10.0, 10.0, 10.0, 10.0])
-    vsg = np.array([5.0, 20.0, 5.0, np.nan])
-    orc = np.array([2.0, 2.0, 2.0, 2.0])
-    share, ties = share_shorter(vsg, cov, rng)
-    assert share.value == pytest.approx(2 / 3) and share.trials == 3 and ties == 0
-    sp = speedups(vsg, cov, rng)
-    assert sp["ratio_mean"].value == pytest.approx((2 + 0.5 + 2) / 3)
-    assert sp["percent_of_sums"].value == pytest.approx(1 - 30 / 30)
-    assert saving_fraction(vsg, cov, orc, rng).value == pytest.approx((5 - 10 + 5) / 24)
-    assert saving_fraction(orc, cov, orc, rng).value == pytest.approx(1.0)
 
 
 def test_paper_protocol_counts_only_labelled_state_and_position(

@@ -19,8 +19,10 @@ from tests.packaging.project import REPO
 #: Repository folders and the package each one is (envs/ and planners/ ship inside vsg_sim).
 FOLDERS = {"vsg_sim": "vsg_sim", "envs": "vsg_sim.envs", "planners": "vsg_sim.planners"}
 #: part -> the parts it may import (itself always). ``root``: the package's own modules
-#: (``vsg_sim/__init__.py``, the ``python -m vsg_sim.X`` shims).
+#: (``vsg_sim/__init__.py``, the ``python -m vsg_sim.X`` shims). ``stats`` (the module
+#: ``vsg_sim.stats``, numpy only) imports nothing of the project; every part may import it.
 ALLOWED: dict[str, set[str]] = {
+    "stats": set(),
     "suggestions": set(),
     "data": {"suggestions"},
     "synth": {"data", "suggestions"},
@@ -54,6 +56,9 @@ ALLOWED: dict[str, set[str]] = {
     },
     "root": {"envs", "cli"},
 }
+for _part, _below in ALLOWED.items():
+    if _part != "stats":
+        _below.add("stats")
 
 
 def modules() -> dict[str, Path]:
@@ -71,11 +76,17 @@ def modules() -> dict[str, Path]:
 
 
 def part_of(module: str) -> str:
-    """The part a module belongs to; ``python -m`` entry points (``__main__``) are the root."""
+    """The part a module belongs to; ``python -m`` entry points (``__main__``) are the root;
+    the module ``vsg_sim.stats`` is the part ``stats``."""
     parts = module.split(".")
     if parts[-1] == "__main__":
         return "root"
     return parts[1] if len(parts) > 1 and parts[1] in ALLOWED else "root"
+
+
+def test_stats_is_its_own_part_that_imports_nothing_of_the_project() -> None:
+    assert part_of("vsg_sim.stats") == "stats"
+    assert not imports(modules()).get("vsg_sim.stats")
 
 
 def imports(known: dict[str, Path]) -> dict[str, set[str]]:

@@ -57,9 +57,11 @@ def format_benchmark_summary(summary: dict[str, Any], config: BenchmarkConfig) -
     lines = [
         f"Protocol `{protocol_preset(config.protocol)}`: {config.protocol.describe()}.",
         "",
-        f"Trials: {summary['trials']} (pair, n) on {summary['pairs']} pairs of the {config.split} split, "
+        f"Trials: {summary['trials']} (pair, n) on {summary['pairs']} pairs{_of_scenes(summary)} "
+        f"of the {config.split} split, "
         f"{summary['episodes']} episodes, seed {config.seed}. `*` reads ground truth.",
         "",
+        *_intervals_line(summary),
         f"Mean +- std distance (m) {paid} until the n-th change was found (successful episodes):",
         "",
         *_distance_table(summary, list(config.planners)),
@@ -104,13 +106,38 @@ def _distance_table(summary: dict[str, Any], planners: list[str]) -> list[str]:
     return lines
 
 
-def _estimate(e: dict[str, Any], pct: bool = False) -> str:
-    """``value [low, high]`` of a bootstrap estimate (``-`` where undefined)."""
+def _of_scenes(summary: dict[str, Any]) -> str:
+    return f" from {summary['scenes']} scenes" if "scenes" in summary else ""
+
+
+def _intervals_line(summary: dict[str, Any]) -> list[str]:
+    """The one line naming the intervals' method, unit and cluster count."""
+    iv = summary.get("intervals")
+    if not iv:
+        return []
+    return [
+        f"95% intervals: {iv['method']}; unit {iv['unit']}, {iv['clusters']} scenes, "
+        f"{iv['trials']} trials, {iv['replicates']} replicates, seed {iv['seed']}; paired: "
+        "every figure on the same resampled scenes.",
+        "",
+    ]
+
+
+def _bound(x: float | None, k: float, digits: int) -> str:
+    return "?" if x is None or not np.isfinite(x) else f"{k * x:.{digits}f}"
+
+
+def _estimate(
+    e: dict[str, Any], pct: bool = False, digits: int = 1, suffix: str | None = None
+) -> str:
+    """``value [low, high]`` of a bootstrap estimate (``-`` where undefined; ``?`` for a bound
+    no interval gives, with fewer than two scenes); ``pct``: in percent (suffix ``%``)."""
     if e["trials"] == 0 or e["value"] is None or not np.isfinite(e["value"]):
         return "-"
     k = 100.0 if pct else 1.0
-    suffix = "%" if pct else ""
-    return f"{k * e['value']:.1f}{suffix} [{k * e['ci95'][0]:.1f}, {k * e['ci95'][1]:.1f}]"
+    suffix = ("%" if pct else "") if suffix is None else suffix
+    low, high = (_bound(x, k, digits) for x in e["ci95"])
+    return f"{k * e['value']:.{digits}f}{suffix} [{low}, {high}]"
 
 
 def _coverage_table(vs: dict[str, Any] | None) -> list[str]:
@@ -119,7 +146,7 @@ def _coverage_table(vs: dict[str, Any] | None) -> list[str]:
         return []
     lines = [
         "",
-        "Against Coverage, over trials where both found n (95% bootstrap CI):",
+        "Against Coverage, over trials where both found n (95% scene-clustered bootstrap CI):",
         "",
         "| planner | shorter than Coverage | ties | D_cov / D_p (mean) | 1 - D_p / D_cov (mean) | 1 - sum D_p / sum D_cov | share of possible saving |",
         "|---|---|---|---|---|---|---|",
@@ -134,27 +161,31 @@ def _coverage_table(vs: dict[str, Any] | None) -> list[str]:
 
 
 def _own_planner_lines(summary: dict[str, Any]) -> list[str]:
-    """The project's planner against VSG-Planner and against expected_distance."""
+    """The project's planner against VSG-Planner and against expected_distance, each figure
+    with its interval."""
     lines: list[str] = []
     own = summary.get("own_vs_vsg")
     if own:
-        e = own["metres_saved_per_trial"]
         lines += [
             "",
-            f"{OWN_PLANNER} vs vsg: saves {e['value']:.2f} m per trial [{e['ci95'][0]:.2f}, {e['ci95'][1]:.2f}]",
+            f"{OWN_PLANNER} vs vsg: saves "
+            f"{_estimate(own['metres_saved_per_trial'], digits=2)} m per trial",
         ]
+        if "shorter_than_vsg" in own:
+            lines.append(
+                f"{OWN_PLANNER} shorter than vsg in "
+                f"{_estimate(own['shorter_than_vsg'], pct=True)} of trials"
+            )
         d = own.get("saving_fraction_difference")
         if d is not None and d["value"] is not None and np.isfinite(d["value"]):
             lines.append(
-                f"difference in share of possible saving: {100 * d['value']:.1f} pp "
-                f"[{100 * d['ci95'][0]:.1f}, {100 * d['ci95'][1]:.1f}]"
+                f"difference in share of possible saving: {_estimate(d, pct=True, suffix='')} pp"
             )
     vs_ed = summary.get("own_vs_expected_distance")
     if vs_ed:
-        e = vs_ed["metres_saved_per_trial"]
         lines.append(
-            f"{OWN_PLANNER} vs expected_distance: saves {e['value']:.3f} m per trial "
-            f"[{e['ci95'][0]:.3f}, {e['ci95'][1]:.3f}]"
+            f"{OWN_PLANNER} vs expected_distance: saves "
+            f"{_estimate(vs_ed['metres_saved_per_trial'], digits=3)} m per trial"
         )
     return lines
 

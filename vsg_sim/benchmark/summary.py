@@ -1,8 +1,8 @@
 """Every figure of a benchmark run, from its episode results (plain data in, plain data out).
 
 Figures are defined in :mod:`vsg_sim.benchmark.metrics`; :func:`summarise` computes them per
-planner and n, against Coverage (with seeded bootstrap intervals) and for our planner against
-VSG-Planner.
+planner and n, against Coverage and for our planner against VSG-Planner, with 95% intervals of
+one seeded scene-clustered bootstrap shared by every figure (paired; :mod:`vsg_sim.stats`).
 """
 
 from __future__ import annotations
@@ -15,33 +15,40 @@ import numpy as np
 
 from vsg_sim.benchmark import metrics as bm
 from vsg_sim.benchmark.config import OWN_PLANNER, BenchmarkConfig, EpisodeResult
+from vsg_sim.stats import ClusterBootstrap
 
 
 def _distance_table(
     results: Sequence[EpisodeResult], planners: Sequence[str]
-) -> tuple[list[int], dict[str, np.ndarray]]:
-    """Trials (pair, n) in order and, per planner, D per trial (nan when not successful)."""
+) -> tuple[list[int], list[str], dict[str, np.ndarray]]:
+    """Trials (pair, n) in order: their n, their scene ids and, per planner, D per trial (nan
+    when not successful)."""
     trials = sorted({(r.pair, r.n) for r in results})
     index = {t: i for i, t in enumerate(trials)}
+    scene = {(r.pair, r.n): r.scene_id for r in results}
     table = {p: np.full(len(trials), np.nan) for p in planners}
     for r in results:
         if r.success:
             table[r.planner][index[(r.pair, r.n)]] = r.distance
-    return [t[1] for t in trials], table
+    return [t[1] for t in trials], [scene[t] for t in trials], table
 
 
 def summarise(results: Sequence[EpisodeResult], config: BenchmarkConfig) -> dict[str, Any]:
     """Every figure of the benchmark (see :mod:`vsg_sim.benchmark.metrics`).
 
-    One seeded generator draws every bootstrap, in the order of the figures below, so the same
-    seed gives the same intervals."""
-    rng = np.random.default_rng(config.seed)
+    One generator seeded with the run's seed draws the scene-clustered bootstrap replicates
+    once; every interval below is computed on those same replicates (paired), so the same seed
+    gives the same intervals. ``intervals`` records the method, the unit, the numbers of
+    clusters, trials and replicates."""
     planners = list(config.planners)
-    ns, table = _distance_table(results, planners)
+    ns, scenes, table = _distance_table(results, planners)
+    boot = ClusterBootstrap(scenes, np.random.default_rng(config.seed), replicates=bm.REPLICATES)
     out: dict[str, Any] = {
         "protocol": config.protocol.describe(),
         "trials": len(ns),
         "pairs": len({r.pair for r in results}),
+        "scenes": boot.clusters,
+        "intervals": {**boot.describe(), "seed": config.seed},
         "episodes": len(results),
         "distance_to_n": _per_n(table, np.array(ns), planners, config.n_values),
         "success_rate": {p: round(float(np.isfinite(table[p]).mean()), 4) for p in planners},
@@ -51,14 +58,14 @@ def summarise(results: Sequence[EpisodeResult], config: BenchmarkConfig) -> dict
         },
     }
     if "coverage" in table:
-        out["vs_coverage"] = _vs_coverage(table, planners, rng)
+        out["vs_coverage"] = _vs_coverage(table, planners, boot)
     if OWN_PLANNER in table and "vsg" in table:
-        out["own_vs_vsg"] = _own_vs_vsg(table, rng)
+        out["own_vs_vsg"] = _own_vs_vsg(table, boot)
     if OWN_PLANNER in table and "expected_distance" in table and OWN_PLANNER != "expected_distance":
         # what the observation updates buy over the same planner with fixed probabilities
         out["own_vs_expected_distance"] = {
             "metres_saved_per_trial": bm.paired_difference(
-                table[OWN_PLANNER], table["expected_distance"], rng
+                table[OWN_PLANNER], table["expected_distance"], boot
             ).as_dict()
         }
     return out
@@ -90,7 +97,7 @@ def _per_n(
 
 
 def _vs_coverage(
-    table: dict[str, np.ndarray], planners: list[str], rng: np.random.Generator
+    table: dict[str, np.ndarray], planners: list[str], boot: ClusterBootstrap
 ) -> dict[str, Any]:
     """Each planner against Coverage: shorter, ties, speed-ups, share of the possible saving."""
     cov = table["coverage"]
@@ -98,8 +105,8 @@ def _vs_coverage(
     for p in planners:
         if p == "coverage":
             continue
-        share, ties = bm.share_shorter(table[p], cov, rng)
-        sp = bm.speedups(table[p], cov, rng)
+        share, ties = bm.share_shorter(table[p], cov, boot)
+        sp = bm.speedups(table[p], cov, boot)
         entry: dict[str, Any] = {
             "shorter_than_coverage": share.as_dict(),
             "ties_with_coverage": ties,
@@ -109,31 +116,21 @@ def _vs_coverage(
         }
         if "oracle" in table:
             entry["saving_fraction"] = bm.saving_fraction(
-                table[p], cov, table["oracle"], rng
+                table[p], cov, table["oracle"], boot
             ).as_dict()
         vs[p] = entry
     return vs
 
 
-def _own_vs_vsg(table: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, Any]:
+def _own_vs_vsg(table: dict[str, np.ndarray], boot: ClusterBootstrap) -> dict[str, Any]:
     """The project's planner against VSG-Planner: metres saved, shorter, saving share."""
+    own, vsg = table[OWN_PLANNER], table["vsg"]
     out: dict[str, Any] = {
-        "metres_saved_per_trial": bm.paired_difference(
-            table[OWN_PLANNER], table["vsg"], rng
-        ).as_dict(),
-        "shorter_than_vsg": bm.share_shorter(table[OWN_PLANNER], table["vsg"], rng)[0].as_dict(),
+        "metres_saved_per_trial": bm.paired_difference(own, vsg, boot).as_dict(),
+        "shorter_than_vsg": bm.share_shorter(own, vsg, boot)[0].as_dict(),
     }
     if "oracle" in table and "coverage" in table:
-        cov, orc = table["coverage"], table["oracle"]
-        own, vsg = table[OWN_PLANNER], table["vsg"]
-        ok = np.isfinite(own) & np.isfinite(vsg) & np.isfinite(cov) & np.isfinite(orc)
-        o, v, c, r = own[ok], vsg[ok], cov[ok], orc[ok]
-
-        def diff(i: np.ndarray) -> float:
-            possible = float((c[i] - r[i]).sum())
-            if possible <= 1e-9:
-                return float("nan")
-            return float((v[i] - o[i]).sum()) / possible
-
-        out["saving_fraction_difference"] = bm.bootstrap(diff, len(o), rng).as_dict()
+        out["saving_fraction_difference"] = bm.saving_fraction_difference(
+            own, vsg, table["coverage"], table["oracle"], boot
+        ).as_dict()
     return out

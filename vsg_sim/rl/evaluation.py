@@ -9,20 +9,28 @@ env's model predictions, the policy, or, for the oracle, the detectable changes)
 drives and senses, and a change counts when the sensor reports one that truly happened. An episode is kept only when at least ``n`` of its changes are
 detectable from their viewpoints (what any planner could find); otherwise the next seed is
 tried. Reported per planner: mean / median distance to find ``n`` changes, success rate, and
-against ``ppo`` the paired mean difference with a 95% t-interval and how often ``ppo`` drove
-less.
+against ``ppo`` the paired mean difference and how often ``ppo`` drove less, each with a 95%
+percentile interval of a scene-clustered bootstrap over the episodes
+(:class:`vsg_sim.stats.ClusterBootstrap`, the benchmark's: episodes of one scene are
+correlated, so each replicate draws the scenes with replacement and keeps all their episodes;
+the replicates are drawn once, seeded with the evaluation's seed, and every planner's figures
+are computed on the same ones, so they are paired). ``summary["intervals"]`` records the
+method, the unit and the numbers of scenes, episodes and replicates.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
 
+from vsg_sim.stats import ClusterBootstrap, Interval, mean_difference, mean_of
+
 #: Planners of the comparison (planner registry names).
 DEFAULT_PLANNERS = ("ppo", "random", "coverage", "expected_distance")
+#: Bootstrap replicates of the intervals.
+REPLICATES = 2000
 
 
 @dataclass(frozen=True)
@@ -60,9 +68,10 @@ class EvalConfig:
 
 @dataclass
 class Episode:
-    """One kept episode: its seed, pair and each planner's distance and success."""
+    """One kept episode: its seed, scene, pair and each planner's distance and success."""
 
     seed: int
+    scene_id: str
     prior_id: str
     realised_id: str
     distance: dict[str, float] = field(default_factory=dict)
@@ -109,16 +118,15 @@ def run_planner_episode(
     return trace.distance, trace.success
 
 
-def paired_interval(diff: np.ndarray) -> tuple[float, float, float]:
-    """(mean, low, high): the mean of paired differences and its 95% t-interval."""
-    from scipy import stats
-
-    k = len(diff)
-    mean = float(np.mean(diff))
-    if k < 2:
-        return mean, math.nan, math.nan
-    half = float(stats.t.ppf(0.975, k - 1) * np.std(diff, ddof=1) / math.sqrt(k))
-    return mean, mean - half, mean + half
+def paired_interval(
+    a: np.ndarray, b: np.ndarray, scenes: list[str], seed: int = 0
+) -> tuple[float, float, float]:
+    """(mean, low, high): the mean of the paired differences ``a - b`` and its 95% percentile
+    interval of a scene-clustered bootstrap (``scenes``: each pair's scene; ``nan`` bounds with
+    fewer than two scenes)."""
+    boot = ClusterBootstrap(scenes, np.random.default_rng(seed), REPLICATES, observation="episode")
+    r = mean_difference(np.asarray(a, float), np.asarray(b, float), boot)
+    return r.value, r.low, r.high
 
 
 def evaluate_policies(config: EvalConfig, progress: bool = True) -> dict[str, Any]:
@@ -152,7 +160,7 @@ def evaluate_policies(config: EvalConfig, progress: bool = True) -> dict[str, An
             )
         _, info = env.reset(seed=seed, options={"n": config.n})
         if int(env.detectable_changes().sum()) >= config.n:
-            ep = Episode(seed, info["prior_id"], info["realised_id"])
+            ep = Episode(seed, str(info["scene_id"]), info["prior_id"], info["realised_id"])
             for name in config.planners:
                 ep.distance[name], ep.success[name] = run_planner_episode(
                     env, name, seed, config.n, config.policy
@@ -164,14 +172,33 @@ def evaluate_policies(config: EvalConfig, progress: bool = True) -> dict[str, An
     return {
         "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(config).items()},
         "episodes": [asdict(e) for e in kept],
-        "summary": summarise(kept, config.planners),
+        "summary": summarise(kept, config.planners, seed=config.seed),
     }
 
 
-def summarise(episodes: list[Episode], names: tuple[str, ...]) -> dict[str, Any]:
-    """Per planner: mean, median, success; against the first planner: paired differences."""
+def _rounded(r: Interval, digits: int = 3) -> list[float | None]:
+    """The interval's bounds, rounded (``None`` where undefined: fewer than two scenes)."""
+    return [round(x, digits) if np.isfinite(x) else None for x in (r.low, r.high)]
+
+
+def summarise(
+    episodes: list[Episode], names: tuple[str, ...], seed: int = 0, replicates: int = REPLICATES
+) -> dict[str, Any]:
+    """Per planner: mean, median, success; against the first planner: paired differences and
+    the share of episodes where it drove less, with scene-clustered bootstrap intervals drawn
+    once with ``seed`` (the same replicates for every planner: paired)."""
     ref = names[0]
-    out: dict[str, Any] = {"reference": ref, "planners": {}}
+    boot = ClusterBootstrap(
+        [e.scene_id for e in episodes],
+        np.random.default_rng(seed),
+        replicates,
+        observation="episode",
+    )
+    out: dict[str, Any] = {
+        "reference": ref,
+        "intervals": {**boot.describe(), "seed": seed},
+        "planners": {},
+    }
     base = np.array([e.distance[ref] for e in episodes])
     for name in names:
         d = np.array([e.distance[name] for e in episodes])
@@ -181,36 +208,57 @@ def summarise(episodes: list[Episode], names: tuple[str, ...]) -> dict[str, Any]
             "success": round(float(np.mean([e.success[name] for e in episodes])), 3),
         }
         if name != ref:
-            mean, lo, hi = paired_interval(d - base)
+            diff = mean_difference(d, base, boot)
+            shorter = mean_of((base < d).astype(float), boot)
+            low, high = _rounded(diff)
             row["minus_reference_m"] = {
-                "mean": round(mean, 3),
-                "ci95": [round(lo, 3), round(hi, 3)],
-                "excludes_zero": bool(lo > 0 or hi < 0),
+                "mean": round(diff.value, 3),
+                "ci95": [low, high],
+                "excludes_zero": bool(
+                    low is not None and high is not None and (low > 0 or high < 0)
+                ),
+                "episodes": diff.units,
+                "scenes": diff.clusters,
             }
-            row["reference_shorter_fraction"] = round(float(np.mean(base < d)), 3)
+            row["reference_shorter_fraction"] = round(shorter.value, 3)
+            row["reference_shorter_ci95"] = _rounded(shorter)
         out["planners"][name] = row
     return out
 
 
+def _bounds(ci: list[float | None], fmt: str, k: float = 1.0) -> str:
+    return ", ".join("?" if x is None else format(k * x, fmt) for x in ci)
+
+
 def format_policy_comparison(result: dict[str, Any]) -> str:
-    """A Markdown table of :func:`summarise`'s output."""
+    """A Markdown table of :func:`summarise`'s output, and a line naming the intervals."""
     s = result["summary"]
     ref = s["reference"]
     lines = [
         f"| planner | mean (m) | median (m) | success | minus {ref}: mean [95% CI] (m) "
-        f"| {ref} shorter |",
+        f"| {ref} shorter [95% CI] |",
         "|---|---|---|---|---|---|",
     ]
     for name, row in s["planners"].items():
         diff = row.get("minus_reference_m")
-        cell = (
-            f"{diff['mean']:+.2f} [{diff['ci95'][0]:+.2f}, {diff['ci95'][1]:+.2f}]" if diff else "-"
-        )
-        frac = f"{100 * row['reference_shorter_fraction']:.0f}%" if diff else "-"
+        cell = f"{diff['mean']:+.2f} [{_bounds(diff['ci95'], '+.2f')}]" if diff else "-"
+        frac = "-"
+        if diff:
+            frac = f"{100 * row['reference_shorter_fraction']:.0f}%"
+            if "reference_shorter_ci95" in row:
+                frac += f" [{_bounds(row['reference_shorter_ci95'], '.0f', 100.0)}]"
         lines.append(
             f"| {name} | {row['mean_m']:.2f} | {row['median_m']:.2f} | "
             f"{100 * row['success']:.0f}% | {cell} | {frac} |"
         )
+    iv = s.get("intervals")
+    if iv:
+        lines += [
+            "",
+            f"95% intervals: {iv['method']}; unit {iv['unit']}, {iv['clusters']} scenes, "
+            f"{iv['episodes']} episodes, {iv['replicates']} replicates, seed {iv['seed']}; "
+            "paired: every planner on the same resampled scenes.",
+        ]
     return "\n".join(lines)
 
 

@@ -1,0 +1,197 @@
+"""A paired, cluster-level bootstrap for results that come in clusters (trials of one scene).
+
+The trials of one scene are not independent: the same room, often the same reference scan and
+start pose, several n of one pair. Resampling trials as if they were independent makes every
+interval too narrow (on the default benchmark run 442 trials come from 94 pairs of 45 scenes).
+:class:`ClusterBootstrap` resamples the clusters instead.
+
+**The scheme: cluster-only** (``scheme="cluster"``, the default; Davison & Hinkley 1997,
+section 3.8, strategy 1; Field & Welsh 2007): each replicate draws as many scenes as there
+are, with replacement, and keeps every trial of each drawn scene. Under the random-effects
+model ``y = mu + b_scene + e`` with ``a`` scenes of ``m`` trials, its variance of a mean is
+``(a - 1) / a * (var_b + var_e / m) / a``, the true variance up to ``(a - 1) / a``: a scene's
+mean already carries its trials' noise. The two-stage scheme (``scheme="two-stage"``:
+then resample the trials within each drawn scene) counts that within-scene noise a second
+time, ``+ (m - 1) / m * var_e / (a m)``: it is conservative, up to sqrt(2) too wide when
+scenes are not correlated at all (``tests/benchmark/test_metrics.py`` measures both). With 45
+scenes the first stage alone is enough, so the figures use cluster-only; ``two-stage`` stays
+for comparison.
+
+**The interval: percentile** (2.5% and 97.5% of the replicates for 95%). Not BCa: its
+acceleration would need a leave-one-scene-out jackknife and its bias correction breaks on the
+benchmark's discrete and degenerate statistics (shares with ties, the oracle's saving of
+exactly 1 in every replicate).
+
+**Paired**: the replicates are drawn once, as index arrays into the whole table of trials, and
+every statistic is evaluated on the same replicates, so figures of different planners, and
+their differences, rest on the same resampled scenes. A statistic over a subset of the trials
+(those where the planners involved succeeded: ``mask``) sees each replicate restricted to it.
+With fewer than two clusters in that subset there is no between-scene variation to estimate:
+the interval is ``nan``.
+
+numpy only; nothing of the project, so every part of it may import this module.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Hashable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+IntArray = NDArray[np.int64]
+Statistic = Callable[[IntArray], float]
+
+#: Resampling schemes: scenes only (the default), or scenes and then trials within them.
+SCHEMES = ("cluster", "two-stage")
+_DESCRIPTION = {
+    "cluster": "percentile, scene-clustered bootstrap (scenes resampled, all their trials kept)",
+    "two-stage": "percentile, scene-clustered two-stage bootstrap (scenes, then trials within)",
+}
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A statistic, its percentile interval, and how many units and clusters it rests on."""
+
+    value: float
+    low: float
+    high: float
+    units: int
+    clusters: int
+
+
+class ClusterBootstrap:
+    """Replicates of a cluster bootstrap over ``len(clusters)`` units, drawn once with ``rng``.
+
+    Args:
+        clusters: the cluster of every unit (e.g. the scene id of every trial), any hashables.
+        rng: the generator of every draw (the run's seeded one: the same seed, the same
+            intervals).
+        replicates: bootstrap replicates.
+        scheme: ``"cluster"`` (clusters only) or ``"two-stage"`` (then units within).
+        level: coverage of the intervals.
+        unit: what a cluster is, for the record (``"scene"``).
+        observation: what a unit is, for the record (``"trial"``, ``"episode"``).
+    """
+
+    def __init__(
+        self,
+        clusters: Sequence[Hashable] | NDArray[np.generic],
+        rng: np.random.Generator,
+        replicates: int = 2000,
+        scheme: str = "cluster",
+        level: float = 0.95,
+        unit: str = "scene",
+        observation: str = "trial",
+    ) -> None:
+        if scheme not in SCHEMES:
+            raise ValueError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
+        if isinstance(replicates, bool) or not isinstance(replicates, int) or replicates < 1:
+            raise ValueError(f"replicates must be an int >= 1, got {replicates!r}")
+        if not 0.0 < level < 1.0:
+            raise ValueError(f"level must lie in (0, 1), got {level!r}")
+        labels = list(clusters)
+        first: dict[Hashable, int] = {}
+        codes = np.array([first.setdefault(c, len(first)) for c in labels], dtype=np.int64)
+        self.codes = codes
+        self.scheme = scheme
+        self.level = level
+        self.unit = unit
+        self.observation = observation
+        self.replicates = self._draw(codes, len(first), rng, replicates)
+
+    def _draw(
+        self, codes: IntArray, num_clusters: int, rng: np.random.Generator, replicates: int
+    ) -> list[IntArray]:
+        """``replicates`` index arrays into the units (every drawn cluster's units in turn)."""
+        if num_clusters == 0:
+            return []
+        order = np.argsort(codes, kind="stable")
+        sizes = np.bincount(codes, minlength=num_clusters)
+        starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        out = []
+        for _ in range(replicates):
+            picks = rng.integers(0, num_clusters, num_clusters)
+            size = sizes[picks]
+            first = np.repeat(starts[picks], size)
+            if self.scheme == "cluster":
+                offset = np.arange(size.sum()) - np.repeat(np.cumsum(size) - size, size)
+            else:
+                offset = np.floor(rng.random(size.sum()) * np.repeat(size, size)).astype(np.int64)
+            out.append(order[first + offset])
+        return out
+
+    @property
+    def clusters(self) -> int:
+        return len(np.unique(self.codes))
+
+    @property
+    def units(self) -> int:
+        return len(self.codes)
+
+    def interval(self, statistic: Statistic, mask: NDArray[np.bool_] | None = None) -> Interval:
+        """``statistic`` with its percentile interval, over the units where ``mask`` holds.
+
+        ``statistic(indices)`` reads positions into the masked units (``0 .. mask.sum() - 1``,
+        in the units' order): ``statistic(np.arange(k))`` is the figure itself. Replicates
+        whose statistic is not finite (e.g. a ratio with a zero denominator) are left out."""
+        if mask is None:
+            mask = np.ones(self.units, dtype=bool)
+        mask = np.asarray(mask, dtype=bool)
+        if mask.shape != (self.units,):
+            raise ValueError(f"mask has shape {mask.shape}, the bootstrap {self.units} units")
+        chosen = np.flatnonzero(mask)
+        k = len(chosen)
+        clusters = len(np.unique(self.codes[chosen]))
+        if k == 0:
+            return Interval(float("nan"), float("nan"), float("nan"), 0, 0)
+        value = float(statistic(np.arange(k)))
+        if clusters < 2:
+            return Interval(value, float("nan"), float("nan"), k, clusters)
+        position = np.full(self.units, -1, dtype=np.int64)
+        position[chosen] = np.arange(k)
+        draws = []
+        for replicate in self.replicates:
+            sub = position[replicate]
+            sub = sub[sub >= 0]
+            draws.append(float(statistic(sub)) if sub.size else float("nan"))
+        finite = np.array(draws, dtype=float)
+        finite = finite[np.isfinite(finite)]
+        if finite.size == 0:
+            return Interval(value, float("nan"), float("nan"), k, clusters)
+        tail = 100.0 * (1.0 - self.level) / 2.0
+        low, high = np.percentile(finite, [tail, 100.0 - tail])
+        return Interval(value, float(low), float(high), k, clusters)
+
+    def describe(self) -> dict[str, str | int | float]:
+        """What a results file records about its intervals."""
+        return {
+            "method": _DESCRIPTION[self.scheme],
+            "unit": self.unit,
+            "clusters": self.clusters,
+            f"{self.observation}s": self.units,
+            "replicates": len(self.replicates),
+            "level": self.level,
+            "paired": "every figure on the same replicates",
+        }
+
+
+def mean_difference(
+    a: NDArray[np.float64], b: NDArray[np.float64], bootstrap: ClusterBootstrap
+) -> Interval:
+    """Mean of ``a - b`` over the units where both are finite, paired on the same replicates."""
+    ok = np.isfinite(a) & np.isfinite(b)
+    d = a[ok] - b[ok]
+    return bootstrap.interval(lambda i: float(np.mean(d[i])), ok)
+
+
+def mean_of(values: NDArray[np.float64], bootstrap: ClusterBootstrap) -> Interval:
+    """Mean of ``values`` over the units where it is finite (e.g. a share of 0 / 1 outcomes)."""
+    ok = np.isfinite(values)
+    v = values[ok]
+    return bootstrap.interval(lambda i: float(np.mean(v[i])), ok)
+
+
+__all__ = ["SCHEMES", "ClusterBootstrap", "Interval", "mean_difference", "mean_of"]
