@@ -46,8 +46,10 @@ Statistic = Callable[[IntArray], float]
 #: Resampling schemes: scenes only (the default), or scenes and then trials within them.
 SCHEMES = ("cluster", "two-stage")
 _DESCRIPTION = {
-    "cluster": "percentile, scene-clustered bootstrap (scenes resampled, all their trials kept)",
-    "two-stage": "percentile, scene-clustered two-stage bootstrap (scenes, then trials within)",
+    "cluster": "percentile, {unit}-clustered bootstrap ({unit}s resampled, all their "
+    "{observation}s kept)",
+    "two-stage": "percentile, {unit}-clustered two-stage bootstrap ({unit}s, then "
+    "{observation}s within)",
 }
 
 
@@ -168,7 +170,9 @@ class ClusterBootstrap:
     def describe(self) -> dict[str, str | int | float]:
         """What a results file records about its intervals."""
         return {
-            "method": _DESCRIPTION[self.scheme],
+            "method": _DESCRIPTION[self.scheme].format(
+                unit=self.unit, observation=self.observation
+            ),
             "unit": self.unit,
             "clusters": self.clusters,
             f"{self.observation}s": self.units,

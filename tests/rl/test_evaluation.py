@@ -67,6 +67,7 @@ def test_same_seed_same_interval_and_the_method_is_recorded() -> None:
     assert first != json.loads(json.dumps(summarise(eps, NAMES, seed=5)))
     iv = first["intervals"]
     assert iv["unit"] == "scene" and "scene-clustered" in iv["method"]
+    assert "all their episodes kept" in iv["method"]
     assert (iv["clusters"], iv["episodes"], iv["replicates"], iv["seed"]) == (10, 30, 2000, 4)
     row = first["planners"]["coverage"]
     low, high = row["minus_reference_m"]["ci95"]
