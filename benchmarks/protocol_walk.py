@@ -52,8 +52,9 @@ ROWS: tuple[tuple[str, str, Protocol], ...] = (
 
 
 def _pct(e: dict[str, Any]) -> str:
-    lo, hi = e["ci95"]
-    return f"{100 * e['value']:.1f}% [{100 * lo:.1f}, {100 * hi:.1f}]"
+    """``value% [low, high]``; ``?`` for a bound no interval gives (fewer than two scenes)."""
+    lo, hi = ("?" if x is None else f"{100 * x:.1f}" for x in e["ci95"])
+    return f"{100 * e['value']:.1f}% [{lo}, {hi}]"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
