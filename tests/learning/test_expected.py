@@ -16,8 +16,8 @@ from vsg_sim.learning.expected import (
     expected_report,
 )
 from vsg_sim.learning.expected_section import expected_section
-from vsg_sim.learning.intervals import difference_interval
 from vsg_sim.learning.metrics import auroc
+from vsg_sim.stats import difference_interval
 
 
 def _rows(p: np.ndarray, classes: np.ndarray, scenes: np.ndarray | None = None) -> TruthRows:

@@ -17,7 +17,7 @@ from vsg_sim.learning.expected import (
     scene_multiplicities,
 )
 from vsg_sim.learning.expected_section import expected_section
-from vsg_sim.learning.intervals import bca_levels, difference_interval
+from vsg_sim.stats import bca_levels, difference_interval
 
 
 def _scene_mean_replicates(x: np.ndarray, b: int) -> tuple[np.ndarray, np.ndarray]:

@@ -74,7 +74,7 @@ from vsg_sim.learning.concordance import (
     within_class_auroc,
 )
 from vsg_sim.learning.embedding import VARIABILITIES
-from vsg_sim.learning.intervals import (
+from vsg_sim.stats import (
     UNIT,
 )
 

@@ -2,7 +2,7 @@
 
 :func:`expected_section` is what ``python -m vsg_sim.evaluate`` reports on synthetic data
 (the metrics of :mod:`vsg_sim.learning.expected` with BCa intervals of the differences,
-:mod:`vsg_sim.learning.intervals`); :func:`format_expected` prints it; :func:`headline` reads
+:mod:`vsg_sim.stats`); :func:`format_expected` prints it; :func:`headline` reads
 one figure of a report.
 """
 
@@ -27,7 +27,7 @@ from vsg_sim.learning.expected import (
     jackknife_values,
     within_key,
 )
-from vsg_sim.learning.intervals import difference_interval
+from vsg_sim.stats import difference_interval
 
 __all__ = ["expected_section", "format_expected", "headline"]
 

@@ -18,7 +18,7 @@ from vsg_sim.learning.expected import (
 from vsg_sim.learning.expected_section import headline
 from vsg_sim.learning.experiments.figures import figure_png
 from vsg_sim.learning.experiments.tables import fmt, summarize
-from vsg_sim.learning.intervals import difference_interval
+from vsg_sim.stats import difference_interval
 
 #: Metrics of an expected report aggregated over seeds.
 EXPECTED_KEYS: tuple[str, ...] = (
