@@ -19,7 +19,7 @@ from vsg_sim.cli.main import COMMANDS, main
 #: Every command line of ``vsg-sim``: the commands and the subcommands of those that have them.
 SUBCOMMANDS: dict[str, tuple[str, ...]] = {
     "data": ("generate", "validate", "stats", "labels"),
-    "rl": ("train", "evaluate"),
+    "rl": ("train", "evaluate", "seeds"),
 }
 COMMAND_LINES = [
     (command, *sub)
@@ -40,6 +40,7 @@ TINY_RUNS: dict[str, tuple[str, ...]] = {
     "review": ("tests.benchmark.test_runner::test_recording_and_review",),
     "rl train": ("tests.rl.test_training::test_train_then_evaluate_smoke",),
     "rl evaluate": ("tests.rl.test_training::test_train_then_evaluate_smoke",),
+    "rl seeds": ("tests.rl.test_training::test_seeds_train_evaluate_and_summarise",),
     "demo": ("tests.cli.test_commands::test_demo_quick",),
 }  # fmt: skip
 

@@ -4,10 +4,14 @@
 
     python -m vsg_sim.rl train --timesteps 100000 --seed 0 --out runs/ppo
     python -m vsg_sim.rl evaluate --policy runs/ppo/policy.pt --episodes 60 --n 3 --out runs/ppo
+    python -m vsg_sim.rl seeds --seeds 1,2,3,4,5 --workers 2 --out benchmarks/results/rl_seeds
 
 ``train`` writes ``policy.pt`` + ``policy.json`` (the network and its card) and ``model.zip``
 (the sb3 model); ``evaluate`` compares the policy with a random valid policy, Coverage and
-``expected_distance`` on seeded test episodes and writes ``evaluation.json`` / ``.md``.
+``expected_distance`` on seeded test episodes and writes ``evaluation.json`` / ``.md``;
+``seeds`` trains one policy per training seed as the shipped one was trained, evaluates each
+on the same episodes and reports every seed and their mean with a scene-clustered interval
+(``seeds.json`` / ``.md``; journalled: ``--resume`` continues).
 Needs the optional ``rl`` extra (sb3-contrib) for ``train``.
 """
 
@@ -26,6 +30,7 @@ from vsg_sim.planners import available_planners
 
 if TYPE_CHECKING:
     from vsg_sim.rl.evaluation import EvalConfig
+    from vsg_sim.rl.seeds import SeedsConfig
     from vsg_sim.rl.training import PPOConfig
 
 #: PPOConfig fields with a generated ``--field-name`` flag (the learning hyper-parameters).
@@ -113,7 +118,87 @@ def build_parser() -> argparse.ArgumentParser:
     add_field_flags(ev, EvalConfig, EVAL_FIELD_FLAGS, {"max_tries": "seeds tried before giving up"})
     ev.add_argument("--out", type=Path, default=None, help="write evaluation.json and .md here")
     ev.add_argument("--no-progress", action="store_true")
+    _add_seeds_parser(sub)
     return parser
+
+
+def _add_seeds_parser(sub: argparse._SubParsersAction) -> None:
+    from vsg_sim.rl.seeds import SeedsConfig
+
+    d = SeedsConfig()
+    se = sub.add_parser("seeds", help="train and evaluate one policy per training seed")
+    se.add_argument(
+        "--seeds", type=_ints, default=d.seeds, help="training seeds (default 1,2,3,4,5)"
+    )
+    se.add_argument(
+        "--timesteps", type=int, default=d.ppo.timesteps, help="env steps per seed (shipped's)"
+    )
+    se.add_argument(
+        "--evaluations",
+        default=";".join(",".join(map(str, e)) for e in d.evaluations),
+        help="n,episodes,first env seed settings separated by ';' (default: the card's)",
+    )
+    se.add_argument(
+        "--planners", default=",".join(d.planners), help="compared with ppo (comma-separated)"
+    )
+    se.add_argument("--workers", type=int, default=1, help="seeds trained at a time")
+    se.add_argument("--n-envs", type=int, default=d.ppo.n_envs, help="envs per training rollout")
+    se.add_argument("--train-split", default=d.ppo.split, help="split the policies train on")
+    se.add_argument("--eval-split", default=d.eval_split, help="split of the evaluation episodes")
+    se.add_argument("--dataset", default=d.ppo.dataset, help="a 3RScan-format folder")
+    se.add_argument("--out", type=Path, default=Path(d.out), help="output folder")
+    se.add_argument("--resume", action="store_true", help="continue the run journalled in --out")
+    se.add_argument("--restart", action="store_true", help="discard an interrupted run in --out")
+    se.add_argument("--no-progress", action="store_true")
+
+
+def seeds_config_from_args(args: argparse.Namespace) -> SeedsConfig:
+    """The :class:`~vsg_sim.rl.seeds.SeedsConfig` of ``seeds``' flags."""
+    from dataclasses import replace
+
+    from vsg_sim.rl.seeds import SeedsConfig
+
+    try:
+        evaluations = tuple(
+            tuple(int(v) for v in part.split(",")) for part in args.evaluations.split(";")
+        )
+    except ValueError:
+        raise ValueError(
+            f"--evaluations: expected 'n,episodes,seed;...', got {args.evaluations!r}"
+        ) from None
+    if any(len(e) != 3 for e in evaluations):
+        raise ValueError(f"--evaluations: three numbers per setting, got {args.evaluations!r}")
+    d = SeedsConfig()
+    return SeedsConfig(
+        seeds=tuple(args.seeds),
+        ppo=replace(
+            d.ppo,
+            timesteps=args.timesteps,
+            n_envs=args.n_envs,
+            split=args.train_split,
+            dataset=args.dataset,
+        ),
+        eval_split=args.eval_split,
+        evaluations=evaluations,  # type: ignore[arg-type]
+        planners=tuple(p.strip() for p in args.planners.split(",") if p.strip()),
+        out=str(args.out),
+    )
+
+
+def _seeds(args: argparse.Namespace) -> int:
+    from vsg_sim.rl.seeds import format_seeds, run_seeds
+
+    config = seeds_config_from_args(args)
+    doc = run_seeds(
+        config,
+        workers=args.workers,
+        resume=args.resume,
+        restart=args.restart,
+        progress=not args.no_progress,
+    )
+    print(format_seeds(doc))
+    print(f"\nwritten to {config.out}/seeds.json and seeds.md")
+    return 0
 
 
 def ppo_config_from_args(args: argparse.Namespace) -> PPOConfig:
@@ -187,7 +272,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from vsg_sim.rl.training import RLDependencyError
 
     args = build_parser().parse_args(argv)
-    command = _train if args.command == "train" else _evaluate
+    command = {"train": _train, "evaluate": _evaluate, "seeds": _seeds}[args.command]
     try:
         return run_command(command, args)
     except RLDependencyError as exc:  # an ImportError: not among the common expected errors
