@@ -3,13 +3,23 @@
     python benchmarks/protocol_walk.py --workers 2 --out benchmarks/results/protocol_walk
 
 Runs ``python -m vsg_sim.benchmark`` (the library call behind it) once per row with the
-planners coverage, vsg, vsg_true_prob and oracle, seed 0, and writes ``walk.md`` (the README
-table: per row the switches, VSG-Planner's "shorter than Coverage" with its 95% interval, its
-ties, its share of the possible saving, the same for vsg_true_prob, the trials and the
-command) and ``walk.json`` in ``--out``; every row's own outputs go to ``--out/<row>/``.
-Rows after the walk (``viewpoint``, ``euclidean``) are side branches from the default.
-``--data``, ``--max-pairs`` and ``--n`` make smoke runs (e.g. ``--rows default --max-pairs 1
---n 1``).
+planners coverage, vsg, vsg_true_prob and oracle, seed 0, and writes ``walk.md`` and
+``walk.json`` in ``--out``; every row's own outputs go to ``--out/<row>/``. The walk switches
+one factor per row: the change definition (state + position only), the planning geometry (2-D
+centroids), the sensing (a visit reveals the labels), the visit cost (charged at the realised
+scan's centroids instead of where the base drives: this is ``--protocol paper``), and finally
+the model (DeltaVSG trained as the paper trained it, on the one written future of every ordered
+pair: ``python -m vsg_sim.train --seed 0``, trained into ``--out`` unless
+``--one-future-checkpoint`` is given). Each row: VSG-Planner's "shorter than Coverage" with its
+95% scene-clustered interval, its ties, its share of the possible saving, the same for
+vsg_true_prob, the trials and the command. Rows after the walk (``viewpoint``, ``euclidean``)
+are side branches from the default.
+
+The paper says VSG-Planner is "66% faster on average" without a formula. ``walk.md`` ends with
+the readings of "faster" at the paper row, each with its interval: the mean of the per-trial
+ratios D_cov / D_vsg, the ratio of the sums, the mean of 1 - D_vsg / D_cov and 1 - sum D_vsg /
+sum D_cov, and the median ratio (trials where both found n). ``--data``, ``--max-pairs`` and
+``--n`` make smoke runs (e.g. ``--rows default --max-pairs 1 --n 1``).
 """
 
 from __future__ import annotations
@@ -24,6 +34,8 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import numpy as np
+
 from vsg_sim.benchmark import BenchmarkConfig, run_benchmark
 from vsg_sim.benchmark.protocol import PROTOCOLS, ChangeKind, Protocol
 from vsg_sim.data.fileio import atomic_write_json, atomic_write_text
@@ -31,30 +43,103 @@ from vsg_sim.data.fileio import atomic_write_json, atomic_write_text
 PLANNERS = ("coverage", "vsg", "vsg_true_prob", "oracle")
 BASE = PROTOCOLS["default"]
 SP: tuple[ChangeKind, ...] = ("state", "position")
-#: (row name, switches as on the command line, the protocol)
-ROWS: tuple[tuple[str, str, Protocol], ...] = (
-    ("default", "", BASE),
-    ("changes", "--changes state,position", replace(BASE, changes=SP)),
+#: (row name, switches as on the command line, the protocol, the model: shipped / one-future)
+ROWS: tuple[tuple[str, str, Protocol, str], ...] = (
+    ("default", "", BASE, "shipped"),
+    ("changes", "--changes state,position", replace(BASE, changes=SP), "shipped"),
     (
         "metric",
         "--changes state,position --metric centroid2d",
         replace(BASE, changes=SP, metric="centroid2d"),
+        "shipped",
     ),
     (
         "sensing",
         "--changes state,position --metric centroid2d --sensing label",
         replace(BASE, changes=SP, metric="centroid2d", sensing="label"),
+        "shipped",
     ),
-    ("paper", "--protocol paper", PROTOCOLS["paper"]),
-    ("viewpoint", "--sensing viewpoint", replace(BASE, sensing="viewpoint")),
-    ("euclidean", "--metric euclidean", replace(BASE, metric="euclidean")),
+    ("paper", "--protocol paper", PROTOCOLS["paper"], "shipped"),
+    (
+        "paper_one_future",
+        "--protocol paper --checkpoint ONE_FUTURE.pt",
+        PROTOCOLS["paper"],
+        "one_future",
+    ),
+    ("viewpoint", "--sensing viewpoint", replace(BASE, sensing="viewpoint"), "shipped"),
+    ("euclidean", "--metric euclidean", replace(BASE, metric="euclidean"), "shipped"),
 )
+#: The model of the paper's training: one written future of every ordered pair, seed 0.
+ONE_FUTURE_COMMAND = "python -m vsg_sim.train --seed 0 --out ONE_FUTURE.pt"
 
 
 def _pct(e: dict[str, Any]) -> str:
     """``value% [low, high]``; ``?`` for a bound no interval gives (fewer than two scenes)."""
     lo, hi = ("?" if x is None else f"{100 * x:.1f}" for x in e["ci95"])
     return f"{100 * e['value']:.1f}% [{lo}, {hi}]"
+
+
+def _one_future_checkpoint(args: argparse.Namespace) -> Path:
+    """The one-future DeltaVSG: the given one, or trained into ``--out`` (about a minute)."""
+    if args.one_future_checkpoint is not None:
+        return Path(args.one_future_checkpoint)
+    path = args.out / "deltavsg_one_future.pt"
+    if not path.exists():
+        from vsg_sim.cli.train import main as train_main
+
+        train = ["--seed", "0", "--out", str(path), "--no-progress", "--quiet"]
+        if args.data is not None:
+            train = ["--data", str(args.data), *train]
+        if train_main(train) != 0:
+            raise SystemExit(f"error: training the one-future model into {path} failed")
+    return path
+
+
+def faster_readings(results: dict[str, Any], seed: int) -> list[dict[str, Any]]:
+    """The readings of "VSG-Planner is x% faster than Coverage" on one run's trials (where both
+    found n), each with a 95% scene-clustered percentile interval."""
+    from vsg_sim.stats import ClusterBootstrap
+
+    by: dict[tuple[int, int], dict[str, Any]] = {}
+    for e in results["episodes"]:
+        if e["success"] and e["planner"] in ("coverage", "vsg"):
+            by.setdefault((e["pair"], e["n"]), {"scene": e["scene_id"]})[e["planner"]] = e[
+                "distance"
+            ]
+    trials = [t for t in by.values() if "coverage" in t and "vsg" in t and t["vsg"] > 0]
+    cov = np.array([t["coverage"] for t in trials])
+    vsg = np.array([t["vsg"] for t in trials])
+    boot = ClusterBootstrap([t["scene"] for t in trials], np.random.default_rng(seed))
+    formulas: list[tuple[str, str, Any]] = [
+        ("mean of D_cov / D_vsg", "x", lambda i: float(np.mean(cov[i] / vsg[i]))),
+        ("sum D_cov / sum D_vsg", "x", lambda i: float(cov[i].sum() / vsg[i].sum())),
+        ("median of D_cov / D_vsg", "x", lambda i: float(np.median(cov[i] / vsg[i]))),
+        ("mean of 1 - D_vsg / D_cov", "%", lambda i: float(np.mean(1 - vsg[i] / cov[i]))),
+        ("1 - sum D_vsg / sum D_cov", "%", lambda i: float(1 - vsg[i].sum() / cov[i].sum())),
+    ]
+    out = []
+    for name, kind, fn in formulas:
+        iv = boot.interval(fn)
+        out.append(
+            {
+                "formula": name,
+                "kind": kind,
+                "value": iv.value,
+                "ci95": [iv.low, iv.high],
+                "trials": iv.units,
+                "scenes": iv.clusters,
+            }
+        )
+    return out
+
+
+def _reading(r: dict[str, Any]) -> str:
+    lo, hi = (v if v is not None and np.isfinite(v) else None for v in r["ci95"])
+    if r["kind"] == "x":
+        ci = "[?, ?]" if lo is None or hi is None else f"[{lo:.2f}, {hi:.2f}]"
+        return f"{r['value']:.2f}x {ci} ({100 * (r['value'] - 1):+.0f}% faster)"
+    ci = "[?, ?]" if lo is None or hi is None else f"[{100 * lo:.1f}, {100 * hi:.1f}]"
+    return f"{100 * r['value']:.1f}% {ci}"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -66,6 +151,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--max-pairs", type=int, default=None, help="a smaller run (smoke)")
     ap.add_argument("--data", type=Path, default=None, help="(the default synthetic set)")
     ap.add_argument("--n", default=None, help="change counts, e.g. 1,2 (default 1..10)")
+    ap.add_argument(
+        "--one-future-checkpoint",
+        type=Path,
+        default=None,
+        help=f"the paper-trained model of the last walk row (default: `{ONE_FUTURE_COMMAND}` "
+        "into --out)",
+    )
     args = ap.parse_args(argv)
     n_values = (
         BenchmarkConfig.n_values if args.n is None else tuple(int(x) for x in args.n.split(","))
@@ -77,11 +169,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         "|---|---|---|---|---|---|---|---|",
     ]
     record = []
-    for name, switches, protocol in ROWS:
+    readings: list[dict[str, Any]] = []
+    for name, switches, protocol, model in ROWS:
         if name not in wanted:
             continue
         out = args.out / name
+        checkpoint = _one_future_checkpoint(args) if model == "one_future" else None
         config = BenchmarkConfig(
+            checkpoint=checkpoint,
             planners=PLANNERS,
             seed=args.seed,
             workers=args.workers,
@@ -115,11 +210,27 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "protocol": doc["config"]["protocol"],
                 "vs_coverage": vs,
                 "trials": doc["summary"]["trials"],
+                "model": model if model == "shipped" else ONE_FUTURE_COMMAND,
+                "intervals": doc["summary"].get("intervals"),
             }
         )
+        if name == "paper":
+            readings = faster_readings(doc, args.seed)
         print(lines[-1], flush=True)
+    if readings:
+        lines += [
+            "",
+            'What "66% faster" could mean, at the paper row (VSG-Planner against Coverage, '
+            "trials where both found n; 95% scene-clustered percentile intervals):",
+            "",
+            '| reading of "faster" | value |',
+            "|---|---|",
+            *(f"| {r['formula']} | {_reading(r)} |" for r in readings),
+        ]
     atomic_write_text(args.out / "walk.md", "\n".join(lines) + "\n")
-    atomic_write_json(args.out / "walk.json", record)
+    atomic_write_json(
+        args.out / "walk.json", {"selected_on": "none", "rows": record, "faster": readings}
+    )
     print("\n".join(lines))
     return 0
 

@@ -220,12 +220,18 @@ def test_oracle_gap_tiny(synthetic_root: Path, capsys: pytest.CaptureFixture[str
 
 
 def test_protocol_walk_tiny(synthetic_root: Path, tmp_path: Path) -> None:
-    argv = ["--rows", "paper", "--max-pairs", "1", "--n", "1", "--workers", "1"]
+    argv = ["--rows", "paper", "--max-pairs", "3", "--n", "1", "--workers", "1"]
     assert run_main("protocol_walk", *argv, "--data", synthetic_root, "--out", tmp_path) == 0
-    record = json.loads((tmp_path / "walk.json").read_text())
-    assert [(r["row"], r["trials"]) for r in record] == [("paper", 1)]
+    walk = json.loads((tmp_path / "walk.json").read_text())
+    record = walk["rows"]
+    assert [r["row"] for r in record] == ["paper"] and record[0]["trials"] >= 1
     assert record[0]["protocol"]["sensing"] == "label"  # the paper's protocol, not the default
-    assert "| paper | --protocol paper |" in (tmp_path / "walk.md").read_text()
+    assert walk["selected_on"] == "none"
+    text = (tmp_path / "walk.md").read_text()
+    assert "| paper | --protocol paper |" in text and "sum D_cov / sum D_vsg" in text
+    formulas = {r["formula"]: r for r in walk["faster"]}
+    ratio_of_sums, of_sums = formulas["sum D_cov / sum D_vsg"], formulas["1 - sum D_vsg / sum D_cov"]
+    assert of_sums["value"] == pytest.approx(1 - 1 / ratio_of_sums["value"])  # the same reading
     assert (tmp_path / "paper" / "results.json").is_file()
 
 
