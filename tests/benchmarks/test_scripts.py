@@ -230,7 +230,10 @@ def test_protocol_walk_tiny(synthetic_root: Path, tmp_path: Path) -> None:
     text = (tmp_path / "walk.md").read_text()
     assert "| paper | --protocol paper |" in text and "sum D_cov / sum D_vsg" in text
     formulas = {r["formula"]: r for r in walk["faster"]}
-    ratio_of_sums, of_sums = formulas["sum D_cov / sum D_vsg"], formulas["1 - sum D_vsg / sum D_cov"]
+    ratio_of_sums, of_sums = (
+        formulas["sum D_cov / sum D_vsg"],
+        formulas["1 - sum D_vsg / sum D_cov"],
+    )
     assert of_sums["value"] == pytest.approx(1 - 1 / ratio_of_sums["value"])  # the same reading
     assert (tmp_path / "paper" / "results.json").is_file()
 

@@ -58,15 +58,20 @@ def test_committed_results_record_selected_on(path: Path) -> None:
         _check(d, str(path))
 
 
-@pytest.mark.xfail(
-    DEFAULT_SETTING_SELECTED_ON != "validation",
-    reason="the studies' and the shipped model's training setting (K=64, reference pairs, both "
-    "edge relations) was chosen on TEST before issue 20; re-select it on validation "
-    "(experiments --table futures) and set DEFAULT_SETTING_SELECTED_ON",
-    strict=True,
-)
 def test_default_setting_was_selected_on_validation() -> None:
+    """The training setting of the studies and of the shipped model was re-selected on
+    validation, and the shipped card says so with the candidates' validation figures."""
+    import json
+
+    from vsg_sim.data.assets import ASSETS_DIR
+
     assert DEFAULT_SETTING_SELECTED_ON == "validation"
+    card = json.loads((ASSETS_DIR / "models" / "deltavsg_default.pt.json").read_text())
+    assert card["selected_on"] == card["setting_selected_on"] == "validation"
+    figures = card["setting_reselection"]["candidates"]["futures"]
+    assert {c["futures"] for c in figures} == {1, 2, 4, 8, 16, 64}
+    best = max(figures, key=lambda c: c["mean_expected_auroc"])
+    assert best["futures"] == card["config"]["futures"] == 64
 
 
 def test_study_and_tables_record_split_and_selection(synthetic_root: Path, tmp_path: Path) -> None:

@@ -19,11 +19,9 @@ treatment), but its validation figures are slightly optimistic for each candidat
 was chosen on the same scenes): the final row is read on test.
 
 The training SETTING of the studies and of the shipped model (:data:`DEFAULT_SETTING`) was
-chosen by the futures study and ``benchmarks/learning_variants.py`` on the TEST split before
-issue 20. :data:`DEFAULT_SETTING_SELECTED_ON` records that, so that documents built on it say
-so (``setting_selected_on``) until the setting is re-selected on validation (rerun
-``python -m vsg_sim.experiments --table futures`` and ``benchmarks/learning_variants.py``,
-whose default split is now validation, then set it to ``"validation"``).
+chosen on the TEST split before issue 20 and re-selected on VALIDATION since (the futures
+study and a 2 x 2 grid of pairs x edge relations, ``benchmarks/select_setting.py``), which
+chose the same setting; documents built on it record ``setting_selected_on``.
 """
 
 from __future__ import annotations
@@ -49,14 +47,15 @@ DEFAULT_SETTING: Mapping[str, Any] = {
     "pairs": "reference",
     "edge_relations": "both",
 }
-#: Where :data:`DEFAULT_SETTING` was chosen (module docstring): the TEST split, before issue
-#: 20. Set to ``"validation"`` once the re-selection on validation has been run.
-DEFAULT_SETTING_SELECTED_ON = "test"
+#: Where :data:`DEFAULT_SETTING` was chosen (module docstring): on validation
+#: (benchmarks/results/selection/selection.md; before issue 20 it had been chosen on test,
+#: and the re-selection on validation chose the same setting).
+DEFAULT_SETTING_SELECTED_ON = "validation"
 #: Why, in one line (written beside ``setting_selected_on``).
 DEFAULT_SETTING_NOTE = (
-    "K = 64 futures, reference pairs and both edge relations were the best of the futures "
-    "study and benchmarks/learning_variants.py on the TEST split (before issue 20); the "
-    "re-selection on validation is pending"
+    "K = 64 futures, reference pairs and both edge relations: the best candidates on the "
+    "validation split (benchmarks/results/selection/selection.md, python "
+    "benchmarks/select_setting.py)"
 )
 
 
