@@ -53,9 +53,12 @@ def test_ray_gives_the_local_tables(ray_instance, synthetic_root: Path, tmp_path
     assert all(w["pid"] != os.getpid() and w["peak_rss_mb"] > 50 for w in workers)
 
 
+@pytest.mark.slow
 def test_two_local_processes_give_the_tables_of_one(synthetic_root: Path, tmp_path: Path) -> None:
     """The runtime's local pool (spawned processes) trains the runs of the paper's tables too,
-    with the numbers of one process."""
+    with the numbers of one process (slow: two fresh processes import torch and load the data;
+    the pool itself is tested by the benchmark's tests, the executor-independence of the
+    tables by the Ray test above)."""
     taxonomy = default_taxonomy()
     dataset = load_dataset(synthetic_root, taxonomy)
     plan = Plan(seeds=(0,), models=("mlp", "class_prior"), tables=("table1",), epochs=1, patience=1)
