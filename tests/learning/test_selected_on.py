@@ -25,7 +25,36 @@ from tests.packaging.project import REPO
 from vsg_sim.learning.selection import DEFAULT_SETTING_SELECTED_ON, SELECTED_ON
 
 RESULTS = REPO / "benchmarks" / "results"
-COMMITTED = sorted(RESULTS.rglob("*.json"))
+
+
+def _committed_results() -> list[Path]:
+    """The committed results documents under benchmarks/results/: every JSON file git tracks
+    there (journals, run manifests and trained policies' cards are ignored by git: not results;
+    without git, the same filter by name)."""
+    import subprocess
+
+    try:
+        listed = subprocess.run(
+            ["git", "ls-files", "-z", "--", "*.json"],
+            cwd=RESULTS,
+            capture_output=True,
+            check=True,
+            timeout=30,
+        ).stdout.split(b"\0")
+        return sorted(RESULTS / p.decode() for p in listed if p)
+    except (OSError, subprocess.SubprocessError):
+        return sorted(
+            p
+            for p in RESULTS.rglob("*.json")
+            if not p.name.endswith("manifest.json")
+            and p.name != "policy.json"
+            and not any(part.startswith(".") for part in p.relative_to(RESULTS).parts)
+        )
+
+
+#: Committed on purpose as they were: the default run before issue 19, kept to compare with.
+ARCHIVED = {"before_issue19/results.json"}
+COMMITTED = [p for p in _committed_results() if str(p.relative_to(RESULTS)) not in ARCHIVED]
 FAST = ["--seeds", "0", "--epochs", "1", "--patience", "1", "--no-progress", "--quiet"]
 
 
