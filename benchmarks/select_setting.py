@@ -54,9 +54,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: the candidates must be scored on validation, got {splits}", file=sys.stderr)
         return 2
     ks = [
-        (r["futures"], _mean_auroc(r, "auroc"))
-        for r in futures["rows"]
-        if r["model"] == "deltavsg"
+        (r["futures"], _mean_auroc(r, "auroc")) for r in futures["rows"] if r["model"] == "deltavsg"
     ]
     cells = [(name, _mean_auroc(g["rows"]["deltavsg"], "auroc")) for name, g in grid.items()]
     best_k = max(ks, key=lambda t: t[1])

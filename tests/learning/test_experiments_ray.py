@@ -8,6 +8,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import pytest
+
 from vsg_sim.data.reader import load_dataset
 from vsg_sim.data.taxonomy import default_taxonomy
 from vsg_sim.learning.evaluation import load_truth
