@@ -383,6 +383,12 @@ class Planner(abc.ABC):
             )
         return target
 
+    def episode_info(self) -> dict[str, Any]:
+        """What the planner reports about the episode it was reset for (copied into
+        :attr:`EpisodeTrace.info <vsg_sim.planners.episode.EpisodeTrace.info>`), e.g. that a
+        planner fell back to another rule; empty by default."""
+        return {}
+
     @abc.abstractmethod
     def _reset(self, problem: PlanningProblem, realised: RealisedChanges | None) -> None: ...
 

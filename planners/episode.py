@@ -30,7 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -94,6 +94,9 @@ class EpisodeTrace:
         distance_to_change: metres charged when the 1st, 2nd, ... change was found.
         success: ``n`` changes were found.
         trajectory: the poses the base went through, start included.
+        info: what the planner reported after its reset (:meth:`Planner.episode_info
+            <vsg_sim.planners.base.Planner.episode_info>`), e.g. ``{"exact": False,
+            "fallback": "expected_distance"}`` of the Bayes-optimal planner.
     """
 
     order: list[int] = field(default_factory=list)
@@ -101,6 +104,7 @@ class EpisodeTrace:
     distance_to_change: list[float] = field(default_factory=list)
     success: bool = False
     trajectory: list[Pose] = field(default_factory=list)
+    info: dict[str, Any] = field(default_factory=dict)
 
     @property
     def steps(self) -> int:
@@ -141,7 +145,7 @@ def run_episode(
     if cost is not None and cost.shape != (n + 1, n + 1):
         raise ValueError(f"charge must have shape ({n + 1}, {n + 1}), got {cost.shape}")
     planner.reset(problem, realised)
-    trace = EpisodeTrace(trajectory=list(inspector.start()))
+    trace = EpisodeTrace(trajectory=list(inspector.start()), info=dict(planner.episode_info()))
     visited = np.zeros(n, dtype=bool)
     changed = np.zeros(n, dtype=bool)
     node = 0

@@ -105,7 +105,12 @@ def test_ground_truth_access_is_explicit() -> None:
     with pytest.raises(ValueError, match="true_probabilities"):
         make_planner("expected_distance_true_prob").reset(bare)
     readers = {n for n in available_planners() if planner_class(n).reads_ground_truth}
-    assert readers == {"oracle", "vsg_true_prob", "expected_distance_true_prob"}
+    assert readers == {
+        "oracle",
+        "vsg_true_prob",
+        "expected_distance_true_prob",
+        "bayes_optimal_true_prob",
+    }
     assert set(available_planners(include_ground_truth=False)).isdisjoint(readers)
 
 
@@ -174,7 +179,7 @@ def test_registry_errors() -> None:
     with pytest.raises(UnknownPlannerError, match=r"Did you mean 'coverage'.*Known planners:"):
         make_planner("coverag")
     with pytest.raises(
-        UnknownPlannerError, match="Known planners: adaptive, adaptive_activity, class_prior"
+        UnknownPlannerError, match="Known planners: adaptive, adaptive_activity, bayes_optimal"
     ):
         make_planner("zzz")
     with pytest.raises(TypeError, match="planner 'coverage'"):
