@@ -403,15 +403,16 @@ class ScenarioPolicy:
 
 def _scenario_layer(
     values: FloatArray, masks: IntArray, d: FloatArray, bits: IntArray, w: FloatArray, n: int
-) -> FloatArray:
-    """``(B, C, M)`` optimal values of the visited sets ``masks`` (one popcount)."""
+) -> None:
+    """Fill ``values[masks]`` (visited sets of one popcount) from the larger sets' values."""
     b, m, c = masks.size, bits.size, d.shape[0]
     seen = bits[None, :] & masks[:, None]  # (B, M) each scenario's outcomes on V
     # one label per belief state: (visited set, outcome pattern on it)
     _, lab = np.unique(np.arange(b)[:, None] * (1 << c) + seen, return_inverse=True)
     lab = lab.reshape(b, m)
     mass = np.bincount(lab.ravel(), weights=np.broadcast_to(w, (b, m)).ravel())
-    best = np.full((b, c, m), np.inf)
+    # cont[j, b, s]: expected metres after sensing j from the belief state of s (inf: j in V)
+    cont = np.full((c, b, m), np.inf)
     for j in range(c):
         rows = np.flatnonzero(((masks >> j) & 1) == 0)
         if rows.size == 0:
@@ -419,11 +420,15 @@ def _scenario_layer(
         nxt = values[masks[rows] | (1 << j), j]  # (B_j, M)
         labels = lab[rows]
         total = np.bincount(labels.ravel(), weights=(nxt * w).ravel(), minlength=mass.size)
-        cont = (total / mass)[labels]  # (B_j, M) the belief state's expectation
-        best[rows] = np.minimum(best[rows], d[:, j][None, :, None] + cont[:, None, :])
+        cont[j, rows] = (total / mass)[labels]
     done = np.bitwise_count(seen) >= n  # n found: the robot stops
-    best[np.broadcast_to(done[:, None, :], best.shape)] = 0.0
-    return best
+    for u in range(c):  # one (B_u, M) slab at a time keeps the temporaries small
+        rows = np.flatnonzero((masks >> u) & 1)
+        best = np.full((rows.size, m), np.inf)
+        for j in range(c):
+            np.minimum(best, cont[j, rows] + d[u, j], out=best)
+        best[done[rows]] = 0.0
+        values[masks[rows], u] = best
 
 
 def optimal_policy_scenarios(
@@ -479,5 +484,5 @@ def optimal_policy_scenarios(
     d = dist[np.ix_(nd, nd)]
     values = np.zeros((1 << c, c, bits.size))
     for masks in reversed(_layers(c)[1:-1]):
-        values[masks] = _scenario_layer(values, masks, d, bits, w, n)
+        _scenario_layer(values, masks, d, bits, w, n)
     return ScenarioPolicy(dist, nd, bits.astype(np.int64), w, int(n), values, start)

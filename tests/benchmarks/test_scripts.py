@@ -141,6 +141,22 @@ def test_bench_env_tiny(synthetic_root: Path, capsys: pytest.CaptureFixture[str]
     assert "RSS of the two async workers" in out
 
 
+def test_bench_optimal_tiny(capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["--sizes", "4,10", "--scenarios", "8", "--repeats", "1", "--n", "2"]
+    assert run_main("bench_optimal", *argv, "--seed", "1") == 0
+    out = capsys.readouterr().out
+    assert "interpreter baseline peak RSS" in out and "n = 2, seed 1" in out
+    rows = [ln.split() for ln in out.splitlines() if ln.split()[:1] in (["4"], ["10"])]
+    assert [(r[0], r[1], r[2]) for r in rows] == [
+        ("4", "independent", "-"),
+        ("4", "scenarios", "8"),
+        ("10", "independent", "-"),
+        ("10", "scenarios", "8"),
+    ]
+    assert all(float(r[-2]) >= 0 and float(r[-1]) > 0 for r in rows)
+    assert "target (C = 10: under 10 s and 2048 MB): met" in out
+
+
 def test_bench_learning_tiny(synthetic_root: Path, tmp_path: Path) -> None:
     out = tmp_path / "learning.json"
     argv = ["--quick", "--data", synthetic_root, "--models", "deltavsg", "class_prior"]
