@@ -43,8 +43,8 @@ __all__ = [
 ]
 
 #: Candidates up to which the planner runs the exact DP: one solve per reset, n = 3, on the
-#: shared 2-core development machine 0.1 s and under 100 MB at 14 (16: 0.34 s, 18: 2.0 s and
-#: 250 MB, 20: 10.5 s and 960 MB; ``benchmarks/bench_optimal.py --seed 0``).
+#: shared 2-core development machine 0.09 s and under 100 MB at 14 (16: 0.5 s, 18: 2.2 s and
+#: 250 MB, 20: 10-13 s and 960 MB; ``benchmarks/bench_optimal.py --seed 0``).
 DEFAULT_MAX_CANDIDATES = 14
 
 

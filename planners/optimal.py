@@ -52,12 +52,17 @@ do: they are never reached). The scenario DP conditions by dropping scenarios wi
 Limits (measured with ``benchmarks/bench_optimal.py``; docs/benchmark.md has the table)
 -------------------------------------------------------------------------------------
 The value tables are float64: ``2^C C (n + 1)`` values (independent), ``2^C C M``
-(scenarios). Both functions refuse (``ValueError``) a problem whose table would exceed
-``max_bytes`` (default 1.5 GB, within the design's 2 GB budget) or ``C >`` :data:`MAX_DP_CANDIDATES`.
+(scenarios, ``M`` the distinct scenarios kept). Both functions refuse (``ValueError``) a
+problem whose arrays would exceed ``max_bytes`` (default 1.5 GB: with the interpreter, within
+the design's 2 GB budget) or ``C >`` :data:`MAX_DP_CANDIDATES`. Measured on the 2-core
+development machine (n = 3): C = 10 takes 0.01 s (independent) and 0.06 s (268 distinct
+scenarios), under 90 MB; C = 14 0.09 s and 1.4 s (210 scenarios, 570 MB); the independent DP
+reaches C = 20 in 10-13 s and 1 GB.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -110,12 +115,17 @@ def _inputs(
     return dist, nd.astype(np.int64)
 
 
-def _check_size(c: int, bytes_per_mask: int, max_bytes: float) -> None:
-    """Refuse a DP whose tables would hold more than ``max_bytes``."""
-    need = float(1 << min(c, 62)) * bytes_per_mask
+def _check_size(c: int, per_value: int, max_bytes: float) -> None:
+    """Refuse a DP whose tables and largest layer's working arrays would hold more than
+    ``max_bytes``: ``2^C (C + 1)`` float64 rows of ``per_value`` values (the values, the
+    tails), and ``C + 4`` rows per visited set of the largest layer (the scenario DP's
+    continuation values, labels, sort buffers; measured: within 10% of the peak RSS above the
+    interpreter's at C = 12 - 16)."""
+    rows = float(1 << min(c, 62)) * (c + 1) + (c + 4.0) * math.comb(c, c // 2)
+    need = 8.0 * rows * per_value
     if c > MAX_DP_CANDIDATES or need > max_bytes:
         raise ValueError(
-            f"the exact DP over {c} candidates needs {need / 1e9:.3g} GB of values (limit "
+            f"the exact DP over {c} candidates needs {need / 1e9:.3g} GB of arrays (limit "
             f"{max_bytes / 1e9:.3g} GB, at most {MAX_DP_CANDIDATES} candidates): use fewer "
             "candidates (or scenarios), or a heuristic planner such as expected_distance"
         )
@@ -315,7 +325,7 @@ def optimal_policy_independent(
     """
     dist, nd = _inputs(distances, nodes, n, start)
     c = nd.size
-    _check_size(c, 8 * (c + 1) * (n + 1), max_bytes)
+    _check_size(c, n + 1, max_bytes)
     p = np.asarray(probs, dtype=np.float64)
     if p.shape != (c,) or not np.isfinite(p).all() or (p < 0).any() or (p > 1).any():
         raise ValueError(f"probs must hold {c} probabilities in [0, 1], got {p!r}")
@@ -479,7 +489,7 @@ def optimal_policy_scenarios(
         raise ValueError(f"no scenario of positive weight with at least {n} changes")
     bits, inverse = np.unique(bits[keep], return_inverse=True)  # duplicates merged
     mass = np.bincount(inverse, weights=w[keep]).astype(np.float64)
-    _check_size(c, 8 * (c + 2) * bits.size, max_bytes)
+    _check_size(c, bits.size, max_bytes)
     w = mass / mass.sum()
     d = dist[np.ix_(nd, nd)]
     values = np.zeros((1 << c, c, bits.size))

@@ -294,7 +294,7 @@ def test_tails_and_conditioning_edge_cases() -> None:
     dist = _euclid(np.random.default_rng(0), 4)
     with pytest.raises(ValueError, match="probability 0"):
         optimal_policy_independent(dist, [1, 2, 3, 4], p, 4)
-    with pytest.raises(ValueError, match="GB of values"):
+    with pytest.raises(ValueError, match="GB of arrays"):
         optimal_policy_independent(dist, [1, 2, 3, 4], p, 2, max_bytes=100)
     big = np.ones((22, 22))
     with pytest.raises(ValueError, match="at most 20 candidates"):
