@@ -264,6 +264,30 @@ def _chromium_or_skip() -> None:
 
 
 @pytest.mark.slow
+def test_select_setting_tiny(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The selection reads the committed validation studies, picks the best cell and K, and
+    refuses candidates scored on test."""
+    import shutil
+
+    results = SCRIPTS / "results"
+    grid = tmp_path / "grid"
+    for cell in ("reference_both", "all_sender"):
+        (grid / cell).mkdir(parents=True)
+        shutil.copy(results / "selection" / cell / "expected.json", grid / cell)
+    futures = results / "experiments" / "futures.json"
+    assert run_main("select_setting", "--futures", futures, "--grid", grid) == 0
+    chosen = json.loads((grid / "selection.json").read_text())
+    assert chosen["selected_on"] == "validation"
+    assert chosen["selected"] == {"futures": 64, "cell": "reference_both"}
+    assert "Selected: K = 64" in (grid / "selection.md").read_text()
+    on_test = json.loads((grid / "all_sender" / "expected.json").read_text())
+    on_test["split"] = "test"
+    (grid / "all_sender" / "expected.json").write_text(json.dumps(on_test))
+    capsys.readouterr()
+    assert run_main("select_setting", "--futures", futures, "--grid", grid) == 2
+    assert "must be scored on validation" in capsys.readouterr().err
+
+
 def test_web_viewer_screenshot_tiny(synthetic_root: Path, tmp_path: Path) -> None:
     """A one-episode recording in headless Chromium: about a minute (WebGL on the CPU), so
     ``make test-slow``; ``make test`` drives the same helpers in the browser test."""

@@ -111,6 +111,8 @@ SYNTH_REACH: Reach = {
     "seed": (["--seed", "2"], 2),
     "context_strength": (["--context-strength", "0"], 0.0),
     "activity_sigma": (["--activity-spread", "0.2"], 0.2),
+    "objects_per_scan": (["--objects-per-scan", "14"], 14.0),
+    "max_objects": (["--max-objects", "60"], 60),
 }
 
 LABEL_REACH: Reach = {

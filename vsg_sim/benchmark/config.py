@@ -30,6 +30,9 @@ DEFAULT_PLANNERS = (
 )
 #: The project's own planner, compared with VSG-Planner in the summary.
 OWN_PLANNER = "adaptive"
+#: The ceiling of planners that do not know the changes: where its DP is exact, the summary
+#: gives every planner's share of the saving it achieves (the achievable saving).
+CEILING_PLANNER = "bayes_optimal_true_prob"
 QUICK_PAIRS = 8
 QUICK_N = (1, 2, 3)
 
@@ -135,6 +138,9 @@ class EpisodeResult:
     sim_steps: int
     wall_s: float
     trajectory: list[tuple[float, float, float]] = field(default_factory=list, repr=False)
+    #: what the planner reported of its episode (``Planner.episode_info``), e.g. whether the
+    #: Bayes-optimal DP was exact; empty for most planners (and then not written).
+    info: dict[str, Any] = field(default_factory=dict)
 
 
 def config_to_json(config: BenchmarkConfig, root: str) -> dict[str, Any]:
@@ -158,6 +164,8 @@ def episode_to_json(r: EpisodeResult) -> dict[str, Any]:
     """An episode as written to ``results.json`` (no trajectory, rounded)."""
     d = asdict(r)
     d.pop("trajectory")
+    if not d["info"]:
+        d.pop("info")  # most planners report nothing: results.json stays as before
     d["distance"] = round(d["distance"], 4)
     d["distance_to_change"] = [round(x, 4) for x in d["distance_to_change"]]
     d["wall_s"] = round(d["wall_s"], 4)

@@ -363,6 +363,7 @@ def run_trial_episode(
         sim_steps=env_inspector.sim_steps if env_inspector else 0,
         wall_s=time.perf_counter() - t0,
         trajectory=trace.trajectory,
+        info=trace.info,
     )
 
 

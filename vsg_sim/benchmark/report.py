@@ -66,6 +66,7 @@ def format_benchmark_summary(summary: dict[str, Any], config: BenchmarkConfig) -
         "",
         *_distance_table(summary, list(config.planners)),
         *_coverage_table(summary.get("vs_coverage")),
+        *_ceiling_table(summary.get("vs_ceiling")),
         *_own_planner_lines(summary),
     ]
     if config.protocol.sensing == "viewpoint":
@@ -156,6 +157,34 @@ def _coverage_table(vs: dict[str, Any] | None) -> list[str]:
         lines.append(
             f"| {_label(p)} | {_estimate(e['shorter_than_coverage'], pct=True)} | {_pct(e['ties_with_coverage'])} | {_estimate(e['speedup_ratio_mean'])} | "
             f"{_estimate(e['speedup_percent_mean'], pct=True)} | {_estimate(e['speedup_percent_of_sums'], pct=True)} | {saving} |"
+        )
+    return lines
+
+
+def _ceiling_table(vs: dict[str, Any] | None) -> list[str]:
+    """Each planner's share of the achievable saving (the Bayes-optimal ceiling's) beside its
+    share of the clairvoyant one, on the trials where the ceiling's DP was exact."""
+    if not vs:
+        return []
+    lines = [
+        "",
+        f"Against the Bayes-optimal ceiling `{vs['ceiling']}`*, over the {vs['exact_trials']} "
+        f"trials ({vs['exact_scenes']} scenes) where its DP was exact: share of the achievable "
+        "saving, sum(D_cov - D_p) / sum(D_cov - D_ceiling), and of the clairvoyant one (the "
+        "oracle's) on the same trials (95% scene-clustered bootstrap CI):",
+        "",
+    ]
+    if vs["exact_trials"] == 0:
+        return [*lines, "(no trial small enough for the exact DP)"]
+    lines += [
+        "| planner | share of achievable saving | share of clairvoyant saving |",
+        "|---|---|---|",
+    ]
+    for p, e in vs["planners"].items():
+        clair = e.get("clairvoyant_saving_fraction")
+        lines.append(
+            f"| {_label(p)} | {_estimate(e['achievable_saving_fraction'], pct=True)} | "
+            f"{_estimate(clair, pct=True) if clair else '-'} |"
         )
     return lines
 

@@ -14,7 +14,12 @@ from typing import Any
 import numpy as np
 
 from vsg_sim.benchmark import metrics as bm
-from vsg_sim.benchmark.config import OWN_PLANNER, BenchmarkConfig, EpisodeResult
+from vsg_sim.benchmark.config import (
+    CEILING_PLANNER,
+    OWN_PLANNER,
+    BenchmarkConfig,
+    EpisodeResult,
+)
 from vsg_sim.stats import ClusterBootstrap
 
 
@@ -68,6 +73,50 @@ def summarise(results: Sequence[EpisodeResult], config: BenchmarkConfig) -> dict
                 table[OWN_PLANNER], table["expected_distance"], boot
             ).as_dict()
         }
+    if CEILING_PLANNER in table and "coverage" in table:
+        out["vs_ceiling"] = _vs_ceiling(results, table, planners, boot)
+    return out
+
+
+def _exact_ceiling_trials(results: Sequence[EpisodeResult]) -> np.ndarray:
+    """(T,) bool over the trials in :func:`_distance_table`'s order: the ceiling planner's
+    DP was exact (it ran on every candidate, no fallback)."""
+    trials = sorted({(r.pair, r.n) for r in results})
+    index = {t: i for i, t in enumerate(trials)}
+    exact = np.zeros(len(trials), dtype=bool)
+    for r in results:
+        if r.planner == CEILING_PLANNER and r.info.get("exact"):
+            exact[index[(r.pair, r.n)]] = True
+    return exact
+
+
+def _vs_ceiling(
+    results: Sequence[EpisodeResult],
+    table: dict[str, np.ndarray],
+    planners: list[str],
+    boot: ClusterBootstrap,
+) -> dict[str, Any]:
+    """Each planner's share of the ACHIEVABLE saving, ``sum(D_cov - D_p) / sum(D_cov -
+    D_ceiling)``, over the trials where the ceiling's DP was exact, beside its share of the
+    clairvoyant saving (the oracle's) on the same trials; the ceiling's distance on a trial is
+    what it drove there (one realisation), so a planner can exceed 1 on few trials."""
+    exact = _exact_ceiling_trials(results)
+    ceiling = np.where(exact, table[CEILING_PLANNER], np.nan)
+    cov = table["coverage"]
+    out: dict[str, Any] = {
+        "ceiling": CEILING_PLANNER,
+        "exact_trials": int(exact.sum()),
+        "exact_scenes": int(np.unique(boot.codes[exact]).size),
+        "planners": {},
+    }
+    for p in planners:
+        if p in ("coverage", CEILING_PLANNER):
+            continue
+        entry = {"achievable_saving_fraction": bm.saving_fraction(table[p], cov, ceiling, boot)}
+        if "oracle" in table:
+            oracle = np.where(exact, table["oracle"], np.nan)
+            entry["clairvoyant_saving_fraction"] = bm.saving_fraction(table[p], cov, oracle, boot)
+        out["planners"][p] = {k: v.as_dict() for k, v in entry.items()}
     return out
 
 

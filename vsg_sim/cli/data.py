@@ -36,9 +36,7 @@ _CALIBRATED = "calibrated to 3RScan (vsg_sim.synth.config); set it through Synth
 FIELDS_WITHOUT_FLAGS: dict[str, str] = {
     "splits": "scaled from 3RScan's (385, 47, 46) to --scenes; set it through SynthConfig",
     "rescan_histogram": _CALIBRATED,
-    "objects_per_scan": _CALIBRATED,
     "min_objects": _CALIBRATED,
-    "max_objects": _CALIBRATED,
     "added_per_rescan": _CALIBRATED,
     "min_move": _CALIBRATED,
     "scan_noise": _CALIBRATED,
@@ -58,6 +56,8 @@ def synth_config_from_args(args: argparse.Namespace) -> SynthConfig:
         seed=args.seed,
         context_strength=args.context_strength,
         activity_sigma=args.activity_spread,
+        objects_per_scan=args.objects_per_scan,
+        max_objects=args.max_objects,
     )
 
 
@@ -150,6 +150,20 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=_SYNTH.activity_sigma,
         help=f"log-normal sigma of the per-scene activity ({_SYNTH.activity_sigma:g})",
+    )
+    g.add_argument(
+        "--objects-per-scan",
+        type=float,
+        default=_SYNTH.objects_per_scan,
+        help="mean objects of a reference scan, the room shell included "
+        f"({_SYNTH.objects_per_scan:g}, real 3RScan's); small scenes, e.g. 14 with "
+        "--max-objects 20, are where the Bayes-optimal DP is exact",
+    )
+    g.add_argument(
+        "--max-objects",
+        type=int,
+        default=_SYNTH.max_objects,
+        help=f"most objects of a scan ({_SYNTH.max_objects}, real 3RScan's)",
     )
     g.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
     g.set_defaults(func=cmd_generate)
