@@ -173,6 +173,7 @@ def test_study_end_to_end_and_resume(metadata: Path, tmp_path: Path) -> None:
     assert set(res["rows"]) == {"deltavsg", "deltavsg_prior", "class_prior"}
     assert set(res["differences"]) == {"deltavsg - class_prior", "deltavsg_prior - class_prior"}
     assert res["interval"]["method"] == "percentile" and res["interval"]["clusters"] == 4
+    assert res["selected_on"] == "validation" and res["split"].startswith("cross-validation")
     prior = res["rows"]["class_prior"]["position"]["auroc_within_class"]["values"]
     assert len(prior) == 2 and set(prior) <= {0.5, None}  # ties inside a (class, fold)
     manifest = verify_outputs(tmp_path / "a", "study-real")

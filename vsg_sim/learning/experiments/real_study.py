@@ -408,6 +408,15 @@ def results_document(
     return {
         "table": "real",
         "command": plan.extra.get("command"),
+        # each held-out fold is scored once; DeltaVSG's epoch and calibration are chosen on an
+        # inner validation split of the training folds, nothing is chosen between the rows
+        "selected_on": "validation",
+        "selection": {
+            "epoch": "validation (inner split of the training folds): best mean AUROC",
+            "calibration": "validation (inner split of the training folds): Platt",
+            "rows": "none: DeltaVSG and the class prior are compared, not chosen between",
+        },
+        "split": "cross-validation (scene-grouped folds, each held-out fold scored once)",
         "data": {"source": data.source, "files": data.files, "counts": data.counts},
         "plan": plan.to_json(),
         "embedding": dict(REAL_EMBEDDING.__dict__),
