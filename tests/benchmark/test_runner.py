@@ -45,6 +45,23 @@ def test_outputs_are_consistent(run) -> None:
             assert e["distance"] == pytest.approx(e["distance_to_change"][-1], abs=1e-3)
 
 
+def test_undetectable_changes_are_reported(run) -> None:
+    """Every played pair's counted and detectable changes, per scene and in all; no pair plays
+    an n above its detectable changes, and the summary says how many no planner could find."""
+    doc, out = run
+    d = doc["summary"]["detectability"]
+    assert d["pairs"] == doc["summary"]["pairs"]
+    assert sum(s["pairs"] for s in d["per_scene"].values()) == d["pairs"]
+    assert d["counted"] == sum(s["counted"] for s in d["per_scene"].values())
+    assert 0 < d["detectable"] <= d["counted"]
+    assert all(0 <= s["detectable"] <= s["counted"] for s in d["per_scene"].values())
+    assert d["undetectable_share"] == pytest.approx(1 - d["detectable"] / d["counted"], abs=1e-4)
+    assert max(e["n"] for e in doc["episodes"]) <= max(
+        s["detectable"] for s in d["per_scene"].values()
+    )
+    assert "cannot be seen from any viewpoint" in (out / "summary.md").read_text()
+
+
 def test_oracle_is_never_longer(run) -> None:
     doc, _ = run
     by_trial: dict = {}

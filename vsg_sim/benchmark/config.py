@@ -118,6 +118,10 @@ class PairJob:
     realised_id: str
     n_values: tuple[int, ...]
     record: bool = False
+    #: changes of the kinds the protocol counts, and those of them the noiseless sensor can
+    #: see from some viewpoint (the trials' n is capped by the latter); -1: not measured
+    counted_changes: int = -1
+    detectable_changes: int = -1
 
 
 @dataclass

@@ -62,6 +62,7 @@ def format_benchmark_summary(summary: dict[str, Any], config: BenchmarkConfig) -
         f"{summary['episodes']} episodes, seed {config.seed}. `*` reads ground truth.",
         "",
         *_intervals_line(summary),
+        *_detectability_line(summary.get("detectability")),
         f"Mean +- std distance (m) {paid} until the n-th change was found (successful episodes):",
         "",
         *_distance_table(summary, list(config.planners)),
@@ -120,6 +121,20 @@ def _intervals_line(summary: dict[str, Any]) -> list[str]:
         f"95% intervals: {iv['method']}; unit {iv['unit']}, {iv['clusters']} scenes, "
         f"{iv['trials']} trials, {iv['replicates']} replicates, seed {iv['seed']}; paired: "
         "every figure on the same resampled scenes.",
+        "",
+    ]
+
+
+def _detectability_line(d: dict[str, Any] | None) -> list[str]:
+    """What no planner could find: the changes that count but no viewpoint shows."""
+    if not d or not d["counted"]:
+        return []
+    missed = d["counted"] - d["detectable"]
+    return [
+        f"Changes that count: {d['counted']} on the {d['pairs']} pairs; {missed} "
+        f"({100 * d['undetectable_share']:.1f}%, in {d['scenes_with_undetectable']} scenes) "
+        "cannot be seen from any viewpoint. Every planner and the oracle are credited with the "
+        "detectable ones only, and a pair plays n up to its detectable changes.",
         "",
     ]
 

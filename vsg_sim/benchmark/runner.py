@@ -56,7 +56,7 @@ from vsg_sim.benchmark.episodes import Loaded, WorkerSpec, load_inputs, open_con
 from vsg_sim.benchmark.jobs import detectable_change_counter, plan_jobs
 from vsg_sim.benchmark.priors import class_change_rates, training_activity_prior
 from vsg_sim.benchmark.report import OUTPUT_FILES, write_outputs
-from vsg_sim.benchmark.summary import summarise
+from vsg_sim.benchmark.summary import detectability, summarise
 from vsg_sim.data.fileio import check_writable_dir
 from vsg_sim.data.labels import LabelConfig
 from vsg_sim.planners import Need, planner_class
@@ -294,6 +294,7 @@ def _document(
     summary["unsupported_n"] = [
         n for n in config.n_values if not any(n in j.n_values for j in jobs)
     ]
+    summary["detectability"] = detectability(jobs)
     workers = summarise_workers(r.worker for r in run.records.values())
     summary["run"] = {
         "executor": executor.describe(),

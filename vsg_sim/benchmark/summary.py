@@ -19,6 +19,7 @@ from vsg_sim.benchmark.config import (
     OWN_PLANNER,
     BenchmarkConfig,
     EpisodeResult,
+    PairJob,
 )
 from vsg_sim.stats import ClusterBootstrap
 
@@ -183,3 +184,30 @@ def _own_vs_vsg(table: dict[str, np.ndarray], boot: ClusterBootstrap) -> dict[st
             own, vsg, table["coverage"], table["oracle"], boot
         ).as_dict()
     return out
+
+
+def detectability(jobs: Sequence[PairJob]) -> dict[str, Any]:
+    """How many of the played pairs' changes no planner could find: per scene and in all.
+
+    A change counts when it is of a kind the protocol counts; it is detectable when the
+    noiseless sensor sees it from some viewpoint the base can reach. Distances to n count
+    detectable changes only, for every planner and the oracle alike, and a pair plays the n up
+    to its detectable changes. Jobs planned before the counts were recorded (-1) are left out.
+    """
+    measured = [j for j in jobs if j.counted_changes >= 0]
+    per_scene: dict[str, dict[str, int]] = {}
+    for j in measured:
+        s = per_scene.setdefault(j.scene_id, {"pairs": 0, "counted": 0, "detectable": 0})
+        s["pairs"] += 1
+        s["counted"] += j.counted_changes
+        s["detectable"] += j.detectable_changes
+    counted = sum(s["counted"] for s in per_scene.values())
+    detectable = sum(s["detectable"] for s in per_scene.values())
+    return {
+        "pairs": len(measured),
+        "counted": counted,
+        "detectable": detectable,
+        "undetectable_share": round(1 - detectable / counted, 4) if counted else None,
+        "scenes_with_undetectable": sum(s["detectable"] < s["counted"] for s in per_scene.values()),
+        "per_scene": per_scene,
+    }
