@@ -123,12 +123,8 @@ def cmd_labels(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="python -m vsg_sim.data", description=__doc__.split("\n")[0]
-    )
-    sub = parser.add_subparsers(dest="command", required=True)
-
+def _add_generate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """The ``generate`` subcommand: SynthConfig's flags."""
     g = sub.add_parser("generate", help="write a synthetic 3RScan-format data set")
     g.add_argument("--out", type=Path, required=True, help="output folder (must not exist)")
     g.add_argument(
@@ -167,6 +163,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     g.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
     g.set_defaults(func=cmd_generate)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m vsg_sim.data", description=__doc__.split("\n")[0]
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    _add_generate(sub)
 
     def add_root(p: argparse.ArgumentParser) -> None:
         p.add_argument(
