@@ -64,6 +64,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -173,8 +174,28 @@ def prob_at_least(probs: ArrayLike, n: int) -> float:
     return float(count[-1])
 
 
+class _PolicyQueries:
+    """``value`` and ``next_candidate`` from a policy's ``action_values(node, visited, seen)``,
+    where ``seen`` is what the belief needs beyond the visited set (the number found under
+    independence, the sensed outcomes for scenarios)."""
+
+    def action_values(self, node: int, visited: ArrayLike, seen: Any) -> FloatArray:
+        raise NotImplementedError
+
+    def value(self, node: int, visited: ArrayLike, seen: Any) -> float:
+        """Optimal expected metres still to drive from this state (0 once done)."""
+        av = self.action_values(node, visited, seen)
+        return float(av.min()) if np.isfinite(av).any() else 0.0
+
+    def next_candidate(self, node: int, visited: ArrayLike, seen: Any) -> int | None:
+        """The optimal next candidate (an index into :attr:`nodes`; ties: the lowest), or
+        ``None`` when ``n`` were found or nothing is left."""
+        av = self.action_values(node, visited, seen)
+        return int(np.argmin(av)) if np.isfinite(av).any() else None
+
+
 @dataclass(frozen=True)
-class IndependentPolicy:
+class IndependentPolicy(_PolicyQueries):
     """The optimal policy of :func:`optimal_policy_independent`; ``C`` candidates.
 
     Attributes:
@@ -239,17 +260,6 @@ class IndependentPolicy:
         nxt = self.values[mask | (1 << js), js]  # (K, n + 1)
         out[js] = self.distances[node, self.nodes[js]] + q * nxt[:, f + 1] + (1 - q) * nxt[:, f]
         return out
-
-    def value(self, node: int, visited: ArrayLike, found: int) -> float:
-        """Optimal expected metres still to drive from this state (0 once done)."""
-        av = self.action_values(node, visited, found)
-        return float(av.min()) if np.isfinite(av).any() else 0.0
-
-    def next_candidate(self, node: int, visited: ArrayLike, found: int) -> int | None:
-        """The optimal next candidate (an index into :attr:`nodes`; ties: the lowest), or
-        ``None`` when ``n`` were found or nothing is left."""
-        av = self.action_values(node, visited, found)
-        return int(np.argmin(av)) if np.isfinite(av).any() else None
 
 
 def _independent_posterior(
@@ -345,7 +355,7 @@ def optimal_policy_independent(
 
 
 @dataclass(frozen=True)
-class ScenarioPolicy:
+class ScenarioPolicy(_PolicyQueries):
     """The optimal policy of :func:`optimal_policy_scenarios`; ``C`` candidates, ``M``
     distinct scenarios kept.
 
@@ -398,17 +408,6 @@ class ScenarioPolicy:
         nxt = self.values[mask | (1 << js), js]  # (K, M)
         out[js] = self.distances[node, self.nodes[js]] + nxt @ (w / w.sum())
         return out
-
-    def value(self, node: int, visited: ArrayLike, changed: ArrayLike) -> float:
-        """Optimal expected metres still to drive from this state (0 once done)."""
-        av = self.action_values(node, visited, changed)
-        return float(av.min()) if np.isfinite(av).any() else 0.0
-
-    def next_candidate(self, node: int, visited: ArrayLike, changed: ArrayLike) -> int | None:
-        """The optimal next candidate (an index into :attr:`nodes`; ties: the lowest), or
-        ``None`` when ``n`` were found or nothing is left."""
-        av = self.action_values(node, visited, changed)
-        return int(np.argmin(av)) if np.isfinite(av).any() else None
 
 
 def _scenario_layer(
