@@ -87,6 +87,21 @@ def test_generate_then_stats(tmp_path: Path, capsys) -> None:
     assert "num_scenes" in capsys.readouterr().err
 
 
+def test_generate_small_scenes(tmp_path: Path, capsys) -> None:
+    """--objects-per-scan / --max-objects make a small-scene set (where the exact Bayes-optimal
+    DP runs); an inconsistent pair is one error naming both flags, and nothing is written."""
+    from vsg_sim.data.reader import load_dataset
+
+    out = tmp_path / "small"
+    argv = ["generate", "--out", str(out), "--scenes", "6", "--seed", "3"]
+    assert main([*argv, "--objects-per-scan", "12", "--max-objects", "16"]) == 0
+    assert max(len(scan.objects.instance_ids) for s in load_dataset(out) for scan in s.scans) <= 16
+    bad = tmp_path / "bad"
+    assert main(["generate", "--out", str(bad), "--max-objects", "20"]) == 2
+    err = capsys.readouterr().err
+    assert "--objects-per-scan 32.3" in err and "--max-objects 20" in err and not bad.exists()
+
+
 # ---------------------------------------------------------------------------------------------
 # Issue 15: every refused input is one "error:" line and exit status 2, never a traceback
 # ---------------------------------------------------------------------------------------------

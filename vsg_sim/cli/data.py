@@ -64,7 +64,13 @@ def synth_config_from_args(args: argparse.Namespace) -> SynthConfig:
 def cmd_generate(args: argparse.Namespace) -> int:
     from vsg_sim.synth import write_synthetic
 
-    config = synth_config_from_args(args)
+    try:
+        config = synth_config_from_args(args)
+    except ValueError as exc:  # name the flags, not the dataclass fields
+        raise ValueError(
+            f"{exc} (flags --objects-per-scan {args.objects_per_scan:g}, --max-objects "
+            f"{args.max_objects}; a scan holds at least 8 objects)"
+        ) from None
     out = write_synthetic(args.out, config, overwrite=args.overwrite)
     print(f"wrote {config.num_scenes} scenes to {out}")
     return 0
