@@ -20,11 +20,13 @@ can keep exact and fallback episodes apart.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from vsg_sim.planners.base import (
+    POSITION,
     Observation,
     PlanningProblem,
     RealisedChanges,
@@ -32,11 +34,18 @@ from vsg_sim.planners.base import (
 )
 from vsg_sim.planners.expected import ExpectedDistancePlanner
 from vsg_sim.planners.needs import Need
-from vsg_sim.planners.optimal import IndependentPolicy, optimal_policy_independent, prob_at_least
+from vsg_sim.planners.optimal import (
+    IndependentPolicy,
+    ScenarioPolicy,
+    optimal_policy_independent,
+    optimal_policy_scenarios,
+    prob_at_least,
+)
 from vsg_sim.planners.tsp import TspConfig
 
 __all__ = [
     "DEFAULT_MAX_CANDIDATES",
+    "BayesOptimalJointPlanner",
     "BayesOptimalPlanner",
     "BayesOptimalTrueProbPlanner",
     "TooManyCandidatesError",
@@ -168,3 +177,87 @@ class BayesOptimalTrueProbPlanner(BayesOptimalPlanner):
     label = "Bayes-optimal DP (true probabilities)"
     colour = "#dbdb8d"  # light olive: the bound of bayes_optimal
     needs = frozenset({Need.TRUE_PROBABILITIES})
+
+
+class BayesOptimalJointPlanner(BayesOptimalPlanner):
+    """The Bayes-optimal policy for the generator's JOINT change law, from sampled futures.
+    **Reads ground truth.**
+
+    ``futures`` are K outcomes of the pair drawn from the generator's own change process
+    (support cascades, riding along, doors: :func:`vsg_sim.synth.sample_outcomes`), which
+    objects changed in a way that counts. At reset the planner solves
+    :func:`~vsg_sim.planners.optimal.optimal_policy_scenarios` on them (conditioned on at least
+    ``n`` changes) and plays it while some future agrees with what was sensed; the realised
+    outcome is one more draw of the same law, so after a few observations it can differ from
+    every sampled future. From then on it plays the independent DP on the futures' marginals
+    (``info["belief_emptied"]`` counts such episodes). ``info["expected_distance"]`` is the
+    joint law's optimum (the scenario DP's value; a Monte-Carlo estimate over K futures,
+    optimistic for small K), the ceiling that correlations allow; the independent ceiling
+    (:class:`BayesOptimalTrueProbPlanner`) ignores them.
+
+    Args:
+        futures: ``(K, N)`` bool over the problem's objects.
+        max_candidates: run the DPs up to this many candidates (the scenario DP's memory grows
+            with K: at 14 candidates and 128 futures about 0.4 GB).
+        fallback, condition_on_at_least_n, horizon, ...: as :class:`BayesOptimalPlanner`.
+    """
+
+    name = "bayes_optimal_joint_true"
+    label = "Bayes-optimal DP (true joint law)"
+    colour = "#8c564b"  # brown: the joint-law bound
+    needs = frozenset({Need.TRUE_FUTURES})
+
+    def __init__(self, futures: Any = None, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        if futures is None:
+            raise ValueError(f"planner {self.name!r} needs futures (true_futures)")
+        self.futures = np.asarray(futures, dtype=bool)
+        if self.futures.ndim != 2 or self.futures.shape[0] == 0:
+            raise ValueError(
+                f"futures must have shape (K, N) with K >= 1, got {self.futures.shape}"
+            )
+        self.joint: ScenarioPolicy | None = None
+        self.belief_emptied = False
+
+    def _reset(self, problem: PlanningProblem, realised: RealisedChanges | None) -> None:
+        if self.futures.shape[1] != problem.n_objects:
+            raise ValueError(
+                f"futures cover {self.futures.shape[1]} objects, the problem {problem.n_objects}"
+            )
+        # the marginals of the futures stand in for change_probs (the fallbacks read them)
+        probs = np.zeros((problem.n_objects, 3))
+        probs[:, POSITION] = self.futures.mean(axis=0)
+        super()._reset(replace(problem, change_probs=probs, has_state=None), realised)
+        self.joint = None
+        self.belief_emptied = False
+        cand = self._candidates
+        outcomes = self.futures[:, cand]
+        if self.exact and cand.size and (outcomes.sum(axis=1) >= problem.n_changes).any():
+            self.joint = optimal_policy_scenarios(
+                problem.distances, cand + 1, outcomes, problem.n_changes
+            )
+
+    def _next_target(self, observation: Observation) -> int | None:
+        if self.joint is None or self.belief_emptied:
+            return super()._next_target(observation)
+        visited = observation.visited[self._candidates]
+        changed = observation.changed[self._candidates]
+        try:
+            values = self.joint.action_values(observation.current_node, visited, changed)
+        except ValueError:  # no sampled future agrees with what was sensed
+            self.belief_emptied = True
+            return super()._next_target(observation)
+        if not np.isfinite(values).any():
+            return None
+        return int(self._candidates[int(np.argmin(values))])
+
+    def episode_info(self) -> dict[str, Any]:
+        """As :meth:`BayesOptimalPlanner.episode_info`, with ``expected_distance`` the joint
+        law's optimum, ``independent_expected_distance`` the independent DP's on the futures'
+        marginals, ``futures`` (K) and ``belief_emptied``."""
+        info = super().episode_info()
+        info["independent_expected_distance"] = info["expected_distance"]
+        info["expected_distance"] = self.joint.expected if self.joint is not None else None
+        info["futures"] = int(self.futures.shape[0])
+        info["belief_emptied"] = self.belief_emptied
+        return info

@@ -94,9 +94,9 @@ class EpisodeTrace:
         distance_to_change: metres charged when the 1st, 2nd, ... change was found.
         success: ``n`` changes were found.
         trajectory: the poses the base went through, start included.
-        info: what the planner reported after its reset (:meth:`Planner.episode_info
-            <vsg_sim.planners.base.Planner.episode_info>`), e.g. ``{"exact": False,
-            "fallback": "expected_distance"}`` of the Bayes-optimal planner.
+        info: what the planner reported of the episode when it ended (:meth:`Planner.
+            episode_info <vsg_sim.planners.base.Planner.episode_info>`), e.g. ``{"exact":
+            False, "fallback": "expected_distance"}`` of the Bayes-optimal planner.
     """
 
     order: list[int] = field(default_factory=list)
@@ -151,6 +151,7 @@ def run_episode(
     node = 0
     for _ in range(n + 1):
         target = planner.next_target(Observation(node, visited, changed, trace.distance))
+        trace.info = dict(planner.episode_info())  # as of this step: the last one stays
         if target is None:
             return trace
         inspection = inspector.inspect(target)

@@ -14,9 +14,12 @@ need                      how it reaches the planner
 ``ACTIVITY_PRIOR``        constructor ``activity_weights``: (K,) scene-activity prior weights
 ``POLICY``                constructor ``policy``: a learned policy file (``None``: shipped)
 ``REALISED_CHANGES``      ``reset(problem, realised)``: the changes of this episode
+``TRUE_FUTURES``          constructor ``futures``: (K, N) bool, K outcomes of the pair drawn
+                          from the generator's change process (which objects changed, in a
+                          way that counts), cascades included
 =======================  ====================================================================
 
-True probabilities and realised changes are ground truth: a planner that needs either is
+True probabilities, true futures and realised changes are ground truth: a planner that needs either is
 marked ``*`` in every table and figure (:attr:`Planner.reads_ground_truth
 <vsg_sim.planners.base.Planner.reads_ground_truth>`).
 """
@@ -42,6 +45,7 @@ class Need(enum.StrEnum):
     ACTIVITY_PRIOR = "activity_prior"
     POLICY = "policy"
     REALISED_CHANGES = "realised_changes"
+    TRUE_FUTURES = "true_futures"
 
 
 #: Needs met through ``problem.change_probs`` (a planner declares at most one of them).
@@ -51,6 +55,7 @@ CONSTRUCTOR_ARGUMENTS = {
     Need.CLASS_RATES: "class_rates",
     Need.ACTIVITY_PRIOR: "activity_weights",
     Need.POLICY: "policy",
+    Need.TRUE_FUTURES: "futures",
 }
 #: Needs that read the world's truth (tables mark such planners with ``*``).
-GROUND_TRUTH_NEEDS = frozenset({Need.TRUE_PROBABILITIES, Need.REALISED_CHANGES})
+GROUND_TRUTH_NEEDS = frozenset({Need.TRUE_PROBABILITIES, Need.TRUE_FUTURES, Need.REALISED_CHANGES})

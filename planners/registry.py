@@ -22,7 +22,11 @@ from typing import Any
 
 from vsg_sim.planners.adaptive import AdaptiveActivityPlanner, AdaptivePlanner
 from vsg_sim.planners.base import Planner, PlanningProblem, RealisedChanges
-from vsg_sim.planners.bayes_optimal import BayesOptimalPlanner, BayesOptimalTrueProbPlanner
+from vsg_sim.planners.bayes_optimal import (
+    BayesOptimalJointPlanner,
+    BayesOptimalPlanner,
+    BayesOptimalTrueProbPlanner,
+)
 from vsg_sim.planners.coverage import CoveragePlanner
 from vsg_sim.planners.expected import ExpectedDistancePlanner, ExpectedDistanceTrueProbPlanner
 from vsg_sim.planners.needs import CONSTRUCTOR_ARGUMENTS, PROBABILITY_NEEDS, Need
@@ -57,6 +61,7 @@ PLANNERS: dict[str, type[Planner] | str] = {
             AdaptiveActivityPlanner,
             BayesOptimalPlanner,
             BayesOptimalTrueProbPlanner,
+            BayesOptimalJointPlanner,
             OraclePlanner,
             VSGTrueProbPlanner,
             RandomValidPlanner,

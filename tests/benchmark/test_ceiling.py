@@ -19,6 +19,8 @@ from vsg_sim.benchmark.config import (
 )
 from vsg_sim.benchmark.summary import summarise
 
+JOINT = "bayes_optimal_joint_true"
+
 
 def _result(
     pair: int, scene: str, planner: str, d: float, exact: bool | None = None
@@ -97,11 +99,11 @@ def test_bayes_optimal_planners_in_a_benchmark_run(
     scenes: str, small_scenes_root: Path, synthetic_root: Path, tmp_path: Path
 ) -> None:
     root = small_scenes_root if scenes == "small" else synthetic_root
-    planners = ("coverage", "bayes_optimal", CEILING_PLANNER, "oracle")
+    planners = ("coverage", "bayes_optimal", CEILING_PLANNER, JOINT, "oracle")
     config = small_config(root, tmp_path, planners=planners, n_values=(1, 2), max_pairs=6)
     run_benchmark(config, progress=False)
     doc = json.loads((tmp_path / "results.json").read_text())
-    dp = [e for e in doc["episodes"] if e["planner"] in planners[1:3]]
+    dp = [e for e in doc["episodes"] if e["planner"] in planners[1:4]]
     assert dp and all(set(e["info"]) >= {"exact", "fallback"} for e in dp)
     exact = [e for e in dp if e["planner"] == CEILING_PLANNER and e["info"]["exact"]]
     vs = doc["summary"]["vs_ceiling"]
@@ -112,6 +114,12 @@ def test_bayes_optimal_planners_in_a_benchmark_run(
         assert e["info"]["fallback"] is None and e["info"]["expected_distance"] >= 0
     summary_md = (tmp_path / "summary.md").read_text()
     assert "Bayes-optimal ceiling" in summary_md
+    joint = [e for e in dp if e["planner"] == JOINT]
+    if scenes == "small":  # the joint law's optimum, from the generator's sampled futures
+        assert all(e["info"]["exact"] and e["info"]["futures"] == 128 for e in joint)
+        assert all(e["info"]["expected_distance"] >= 0 for e in joint)
+    else:
+        assert all(not e["info"]["exact"] and e["info"]["expected_distance"] is None for e in joint)
     if scenes == "small":
         # the oracle drives no more than the ceiling on any trial: its share is >= 1
         assert vs["planners"]["oracle"]["achievable_saving_fraction"]["value"] >= 1 - 1e-9

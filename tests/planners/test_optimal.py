@@ -434,3 +434,34 @@ def test_model_and_true_variants_and_impossible_conditioning() -> None:
     uncond = make_planner("bayes_optimal", condition_on_at_least_n=False)
     other = replace(problem, n_changes=1)
     assert simulate_on_matrix(uncond, other, np.ones(3, bool)).info["conditioned"] is False
+
+
+def test_the_joint_planner_plays_the_scenario_dp_and_survives_an_unseen_outcome() -> None:
+    """``bayes_optimal_joint_true`` follows the scenario DP of its futures (a cascade: object 1
+    changes exactly when object 0 does), reports that DP's value, and when the realised
+    outcome is one no future shows, finishes on the independent DP of the futures' marginals
+    and says so."""
+    dist = _line([0.0, 4.0, 5.0, -1.0])  # the start, then objects at 4, 5 and -1
+    futures = np.array([[1, 1, 0], [1, 1, 0], [0, 0, 1], [0, 0, 0], [1, 1, 1]], dtype=bool)
+    problem = replace(_problem(dist, 2, np.full(3, 0.5)), change_probs=None)
+    policy = optimal_policy_scenarios(dist, np.arange(1, 4), futures, 2)
+    for realised in futures[futures.sum(axis=1) >= 2]:
+        planner = make_planner("bayes_optimal_joint_true", futures=futures, tsp_config=FAST)
+        trace = simulate_on_matrix(planner, problem, realised)
+        visited, node = np.zeros(3, dtype=bool), 0
+        for target in trace.order:  # every move is the scenario policy's
+            assert target == policy.next_candidate(node, visited, realised & visited)
+            visited[target], node = True, target + 1
+        assert trace.success and trace.info["exact"] and not trace.info["belief_emptied"]
+        assert trace.info["expected_distance"] == pytest.approx(policy.expected)
+        assert trace.info["futures"] == 5
+    # the cascade makes the joint optimum shorter than the independent one on the marginals
+    assert trace.info["expected_distance"] < trace.info["independent_expected_distance"]
+    unseen = np.array([False, True, True])  # 1 without 0: no future shows it
+    planner = make_planner("bayes_optimal_joint_true", futures=futures, tsp_config=FAST)
+    trace = simulate_on_matrix(planner, problem, unseen)
+    assert trace.success and trace.info["belief_emptied"]
+    with pytest.raises(ValueError, match="needs futures"):
+        make_planner("bayes_optimal_joint_true")
+    with pytest.raises(ValueError, match="futures cover 2 objects"):
+        make_planner("bayes_optimal_joint_true", futures=futures[:, :2]).reset(problem)

@@ -30,8 +30,11 @@ FAST = TspConfig(deterministic=True, solution_limit=10)
 CLASS_RATES = np.full((20, 3), 0.1)
 
 
-def _make(name: str):  # type: ignore[no-untyped-def]
+def _make(name: str, ep=None):  # type: ignore[no-untyped-def]
     kw: dict = {"tsp_config": FAST}
+    if name == "bayes_optimal_joint_true":  # futures of the episode's (independent) law
+        p = combine_change_probabilities(ep.true_probs, ep.problem.has_state)
+        kw["futures"] = np.random.default_rng(5).random((64, p.size)) < p[None, :]
     if name == "class_prior":
         kw["class_rates"] = CLASS_RATES
     if name == "adaptive_activity":
@@ -50,7 +53,7 @@ def _episodes(count: int, n_objects: int = 18) -> list:
 @pytest.mark.parametrize("name", available_planners())
 def test_each_object_once_and_stop_at_n(name: str) -> None:
     for ep in _episodes(6):
-        res = simulate_on_matrix(_make(name), ep.problem, ep.changed, true_probs=ep.true_probs)
+        res = simulate_on_matrix(_make(name, ep), ep.problem, ep.changed, true_probs=ep.true_probs)
         assert len(set(res.order)) == len(res.order)
         assert not ep.problem.structural[list(res.order)].any()
         changed = ep.changed[list(res.order)]
@@ -75,7 +78,7 @@ def test_oracle_is_never_longer() -> None:
         assert oracle.optimal and best.success
         for name in names:
             other = simulate_on_matrix(
-                _make(name), ep.problem, ep.changed, true_probs=ep.true_probs
+                _make(name, ep), ep.problem, ep.changed, true_probs=ep.true_probs
             )
             assert best.distance <= other.distance + 1e-6, name
         checked += 1
@@ -110,6 +113,7 @@ def test_ground_truth_access_is_explicit() -> None:
         "vsg_true_prob",
         "expected_distance_true_prob",
         "bayes_optimal_true_prob",
+        "bayes_optimal_joint_true",
     }
     assert set(available_planners(include_ground_truth=False)).isdisjoint(readers)
 

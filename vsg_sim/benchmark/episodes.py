@@ -52,6 +52,12 @@ __all__ = [
 ]
 
 
+#: Futures per pair drawn for the planners that read the generator's joint change law, and
+#: their seed (``sample_outcomes``; the training futures use the same process, another seed
+#: would give other draws of the same law).
+FUTURES = 128
+FUTURES_SEED = 1
+
 #: 3DSSG predicates that say an object rests on, in or at another (its support).
 SUPPORT_PREDICATES = ("standing on", "lying on", "inside", "hanging on", "attached to")
 
@@ -181,6 +187,8 @@ class WorkerContext:
         self._transforms = loaded.scan_transforms
         self._predicted: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._pairs: dict[int, PairData] = {}
+        self._root = spec.root
+        self._futures: Any = None  # the split's sampled futures, drawn on first use
 
     def predicted(self, scan_id: str) -> tuple[np.ndarray, np.ndarray]:
         """(ids, (N, 3) probabilities) of DeltaVSG on a prior scan (cached)."""
@@ -206,6 +214,24 @@ class WorkerContext:
         t = self.truth.pair(job.prior_id, job.realised_id)
         return np.asarray(t.probabilities)[np.searchsorted(t.instance_ids, ids)]
 
+    def true_futures(self, job: PairJob, ids: np.ndarray) -> np.ndarray | None:
+        """(K, N) bool: K outcomes of the pair drawn from the generator's change process
+        (:func:`vsg_sim.synth.sample_outcomes`, cascades included), which of the objects
+        ``ids`` changed in a way that counts (``None`` on real data). Detectability is not
+        modelled in a future (as in the true probabilities)."""
+        if self.truth is None:
+            return None
+        if self._futures is None:  # one draw per worker for the split's scenes
+            from vsg_sim.synth import read_config, sample_outcomes
+
+            scenes = [s.scene_id for s in self.dataset.split(self.config.split)]
+            config = read_config(self._root)
+            self._futures = sample_outcomes(config, FUTURES, FUTURES_SEED, scenes=scenes)
+        f = self._futures.pair(job.prior_id, job.realised_id)
+        y, mask = f.labels()
+        counted = np.any(y & mask & self.protocol.columns[None, None, :], axis=2)  # (K, N_all)
+        return np.asarray(counted[:, np.searchsorted(f.instance_ids, ids)])
+
     def supply(self, job: PairJob, data: PairData) -> Any:
         """What meets each planner need on ``job`` (the env reset on it), in its counted form."""
         ids = self.env.object_ids
@@ -218,6 +244,8 @@ class WorkerContext:
             if need is Need.TRUE_PROBABILITIES:
                 true = self.true_probabilities(job, ids)
                 return None if true is None else counted_probabilities(true, protocol)
+            if need is Need.TRUE_FUTURES:
+                return self.true_futures(job, ids)
             if need is Need.REALISED_CHANGES:  # what any planner could find
                 if protocol.sensing == "label":
                     return data.counted.copy()

@@ -145,7 +145,8 @@ def _check_inputs(config: BenchmarkConfig) -> tuple[str, Loaded]:
     if not loaded.dataset.split(config.split):
         raise BenchmarkError(f"{root}: the data set has no {config.split!r} split")
     if loaded.truth is None:
-        truthful = [p for p in config.planners if Need.TRUE_PROBABILITIES in planner_class(p).needs]
+        generator = {Need.TRUE_PROBABILITIES, Need.TRUE_FUTURES}
+        truthful = [p for p in config.planners if generator & planner_class(p).needs]
         if truthful:
             raise BenchmarkError(
                 f"planners {truthful} need the generator's true probabilities "
