@@ -118,6 +118,10 @@ def test_bayes_optimal_planners_in_a_benchmark_run(
     if scenes == "small":  # the joint law's optimum, from the generator's sampled futures
         assert all(e["info"]["exact"] and e["info"]["futures"] == 128 for e in joint)
         assert all(e["info"]["expected_distance"] >= 0 for e in joint)
+        m = vs["mean_expected_optimum"]
+        assert m["trials"] == len(exact) and 0 <= m["joint"] and 0 <= m["independent"]
+        assert "joint_achievable_saving_fraction" in vs["planners"]["bayes_optimal"]
+        assert "joint law's expected saving" in summary_md
     else:
         assert all(not e["info"]["exact"] and e["info"]["expected_distance"] is None for e in joint)
     if scenes == "small":

@@ -33,6 +33,9 @@ OWN_PLANNER = "adaptive"
 #: The ceiling of planners that do not know the changes: where its DP is exact, the summary
 #: gives every planner's share of the saving it achieves (the achievable saving).
 CEILING_PLANNER = "bayes_optimal_true_prob"
+#: Its counterpart for the generator's joint change law (cascades): its expected optimum per
+#: trial is a second denominator of the achievable saving.
+JOINT_CEILING_PLANNER = "bayes_optimal_joint_true"
 QUICK_PAIRS = 8
 QUICK_N = (1, 2, 3)
 

@@ -191,16 +191,25 @@ def _ceiling_table(vs: dict[str, Any] | None) -> list[str]:
     ]
     if vs["exact_trials"] == 0:
         return [*lines, "(no trial small enough for the exact DP)"]
-    lines += [
-        "| planner | share of achievable saving | share of clairvoyant saving |",
-        "|---|---|---|",
-    ]
+    joint = "mean_expected_optimum" in vs
+    head = "| planner | share of achievable saving |"
+    head += " share of the joint law's expected saving |" if joint else ""
+    lines += [head + " share of clairvoyant saving |", "|---|---|" + "---|" * (1 + joint)]
     for p, e in vs["planners"].items():
+        cells = [_estimate(e["achievable_saving_fraction"], pct=True)]
+        if joint:
+            cells.append(_estimate(e["joint_achievable_saving_fraction"], pct=True))
         clair = e.get("clairvoyant_saving_fraction")
-        lines.append(
-            f"| {_label(p)} | {_estimate(e['achievable_saving_fraction'], pct=True)} | "
-            f"{_estimate(clair, pct=True) if clair else '-'} |"
-        )
+        cells.append(_estimate(clair, pct=True) if clair else "-")
+        lines.append(f"| {_label(p)} | " + " | ".join(cells) + " |")
+    if joint:
+        m = vs["mean_expected_optimum"]
+        lines += [
+            "",
+            f"Expected optimum per trial, mean over {m['trials']} trials (the DPs' values): "
+            f"independent marginals {m['independent']:.3f} m, the generator's joint law "
+            f"(sampled futures) {m['joint']:.3f} m; Coverage drove {m['coverage_driven']:.3f} m.",
+        ]
     return lines
 
 

@@ -16,6 +16,7 @@ import numpy as np
 from vsg_sim.benchmark import metrics as bm
 from vsg_sim.benchmark.config import (
     CEILING_PLANNER,
+    JOINT_CEILING_PLANNER,
     OWN_PLANNER,
     BenchmarkConfig,
     EpisodeResult,
@@ -79,16 +80,16 @@ def summarise(results: Sequence[EpisodeResult], config: BenchmarkConfig) -> dict
     return out
 
 
-def _exact_ceiling_trials(results: Sequence[EpisodeResult]) -> np.ndarray:
-    """(T,) bool over the trials in :func:`_distance_table`'s order: the ceiling planner's
-    DP was exact (it ran on every candidate, no fallback)."""
+def _info_per_trial(results: Sequence[EpisodeResult], planner: str, key: str) -> np.ndarray:
+    """(T,) ``info[key]`` of ``planner``'s episode per trial, in :func:`_distance_table`'s
+    order (``nan`` where absent or ``None``)."""
     trials = sorted({(r.pair, r.n) for r in results})
     index = {t: i for i, t in enumerate(trials)}
-    exact = np.zeros(len(trials), dtype=bool)
+    out = np.full(len(trials), np.nan)
     for r in results:
-        if r.planner == CEILING_PLANNER and r.info.get("exact"):
-            exact[index[(r.pair, r.n)]] = True
-    return exact
+        if r.planner == planner and r.info.get(key) is not None:
+            out[index[(r.pair, r.n)]] = float(r.info[key])
+    return out
 
 
 def _vs_ceiling(
@@ -100,25 +101,53 @@ def _vs_ceiling(
     """Each planner's share of the ACHIEVABLE saving, ``sum(D_cov - D_p) / sum(D_cov -
     D_ceiling)``, over the trials where the ceiling's DP was exact, beside its share of the
     clairvoyant saving (the oracle's) on the same trials; the ceiling's distance on a trial is
-    what it drove there (one realisation), so a planner can exceed 1 on few trials."""
-    exact = _exact_ceiling_trials(results)
+    what it drove there (one realisation), so a planner can exceed 1 on few trials.
+
+    With the joint-law planner in the run, also the share of the saving that the joint law's
+    optimum allows in expectation: its DP value per trial (``info["expected_distance"]``, the
+    expected metres over the generator's sampled futures) replaces D_ceiling."""
+    exact = _info_per_trial(results, CEILING_PLANNER, "exact") == 1.0
     ceiling = np.where(exact, table[CEILING_PLANNER], np.nan)
     cov = table["coverage"]
+    joint = None
+    if JOINT_CEILING_PLANNER in table:
+        joint = np.where(
+            exact, _info_per_trial(results, JOINT_CEILING_PLANNER, "expected_distance"), np.nan
+        )
     out: dict[str, Any] = {
         "ceiling": CEILING_PLANNER,
         "exact_trials": int(exact.sum()),
         "exact_scenes": int(np.unique(boot.codes[exact]).size),
         "planners": {},
     }
+    if joint is not None:
+        ok = np.isfinite(joint)
+        out["mean_expected_optimum"] = {
+            "trials": int(ok.sum()),
+            "independent": _mean(
+                _info_per_trial(results, CEILING_PLANNER, "expected_distance")[ok]
+            ),
+            "joint": _mean(joint[ok]),
+            "coverage_driven": _mean(cov[ok]),
+        }
     for p in planners:
         if p in ("coverage", CEILING_PLANNER):
             continue
         entry = {"achievable_saving_fraction": bm.saving_fraction(table[p], cov, ceiling, boot)}
+        if joint is not None:
+            entry["joint_achievable_saving_fraction"] = bm.saving_fraction(
+                table[p], cov, joint, boot
+            )
         if "oracle" in table:
             oracle = np.where(exact, table["oracle"], np.nan)
             entry["clairvoyant_saving_fraction"] = bm.saving_fraction(table[p], cov, oracle, boot)
         out["planners"][p] = {k: v.as_dict() for k, v in entry.items()}
     return out
+
+
+def _mean(x: np.ndarray) -> float | None:
+    x = x[np.isfinite(x)]
+    return round(float(x.mean()), 4) if x.size else None
 
 
 def _per_n(
