@@ -204,7 +204,7 @@ class BayesOptimalJointPlanner(BayesOptimalPlanner):
 
     name = "bayes_optimal_joint_true"
     label = "Bayes-optimal DP (true joint law)"
-    colour = "#8c564b"  # brown: the joint-law bound
+    colour = "#c49c94"  # light brown-pink: the joint-law bound
     needs = frozenset({Need.TRUE_FUTURES})
 
     def __init__(self, futures: Any = None, **kwargs: Any) -> None:
