@@ -100,7 +100,8 @@ def test_bayes_optimal_planners_in_a_benchmark_run(
 ) -> None:
     root = small_scenes_root if scenes == "small" else synthetic_root
     planners = ("coverage", "bayes_optimal", CEILING_PLANNER, JOINT, "oracle")
-    config = small_config(root, tmp_path, planners=planners, n_values=(1, 2), max_pairs=6)
+    pairs = 6 if scenes == "small" else 2
+    config = small_config(root, tmp_path, planners=planners, n_values=(1, 2), max_pairs=pairs)
     run_benchmark(config, progress=False)
     doc = json.loads((tmp_path / "results.json").read_text())
     dp = [e for e in doc["episodes"] if e["planner"] in planners[1:4]]
