@@ -145,15 +145,14 @@ def run_episode(
     if cost is not None and cost.shape != (n + 1, n + 1):
         raise ValueError(f"charge must have shape ({n + 1}, {n + 1}), got {cost.shape}")
     planner.reset(problem, realised)
-    trace = EpisodeTrace(trajectory=list(inspector.start()), info=dict(planner.episode_info()))
+    trace = EpisodeTrace(trajectory=list(inspector.start()))
     visited = np.zeros(n, dtype=bool)
     changed = np.zeros(n, dtype=bool)
     node = 0
     for _ in range(n + 1):
         target = planner.next_target(Observation(node, visited, changed, trace.distance))
-        trace.info = dict(planner.episode_info())  # as of this step: the last one stays
         if target is None:
-            return trace
+            return _finished(trace, planner)
         inspection = inspector.inspect(target)
         trace.order.append(target)
         trace.trajectory.extend(inspection.trajectory)
@@ -167,10 +166,16 @@ def run_episode(
         node = target + 1
         if trace.n_found >= problem.n_changes:
             trace.success = True
-            return trace
+            return _finished(trace, planner)
         if inspection.ended:
-            return trace
+            return _finished(trace, planner)
     raise RuntimeError(f"planner {planner.name!r} made more than {n} inspections of {n} objects")
+
+
+def _finished(trace: EpisodeTrace, planner: Planner) -> EpisodeTrace:
+    """``trace`` with what the planner reports of the episode, asked once at its end."""
+    trace.info = dict(planner.episode_info())
+    return trace
 
 
 class MatrixInspector:

@@ -340,7 +340,7 @@ def run_replicated(args: argparse.Namespace) -> int:
 def run_real(args: argparse.Namespace) -> int:
     """``--table real --real-root DIR``: the real-data track (vsg_sim.learning.experiments.real_study)."""
     from vsg_sim.learning.experiments.real_data import load_real_data
-    from vsg_sim.learning.experiments.real_study import RealContext, RealRun, run_real_study
+    from vsg_sim.learning.experiments.real_study import RealContext, run_real_study
 
     if args.table != "real" or args.real_root is None:
         raise ValueError("--table real and --real-root DIR go together")
@@ -362,7 +362,7 @@ def run_real(args: argparse.Namespace) -> int:
     data = load_real_data(args.real_root)
     counts = data.counts
     log(f"real data {args.real_root}: {counts['references']} references, {counts['pairs']} pairs")
-    how = RealRun(out, not args.no_progress, log, args.resume, args.restart)
+    how = StudyRun(out, not args.no_progress, log, args.resume, args.restart)
     res = run_real_study(RealContext(data, plan), how)
     print(res["markdown"])
     print(f"wrote {out} in {time.perf_counter() - t0:.1f} s")

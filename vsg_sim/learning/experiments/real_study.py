@@ -42,9 +42,8 @@ journalled task in ``out/.study-real-run/`` (``--resume`` continues), and ``real
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -62,6 +61,7 @@ from vsg_sim.learning.experiments.real_data import (
 )
 from vsg_sim.learning.experiments.real_report import Bootstrap, score_real, write_real
 from vsg_sim.learning.experiments.runs import seed_everything
+from vsg_sim.learning.experiments.studies import StudyRun
 from vsg_sim.learning.inference import predict_graphs, predict_logits
 from vsg_sim.learning.models import build_model
 from vsg_sim.learning.training import TrainConfig, fit_graphs
@@ -308,17 +308,6 @@ def real_tasks(plan: RealPlan) -> list[RealTask]:
     ]
 
 
-@dataclass(frozen=True)
-class RealRun:
-    """How the study runs: its output folder, progress, log and resume."""
-
-    out: Path
-    progress: bool = True
-    log: Callable[[str], None] = lambda _m: None
-    resume: bool = False
-    restart: bool = False
-
-
 def stacked_scores(
     context: RealContext, rows: RealRows, runs: Mapping[str, FoldScores], seed: int, model: str
 ) -> np.ndarray:
@@ -337,7 +326,7 @@ def stacked_scores(
     return out
 
 
-def run_real_study(context: RealContext, how: RealRun) -> dict[str, Any]:
+def run_real_study(context: RealContext, how: StudyRun) -> dict[str, Any]:
     """Train every (seed, fold, model) once (journalled, resumable), then write ``real.md`` and
     ``real.json`` as one set; returns the results document."""
     plan = context.plan
