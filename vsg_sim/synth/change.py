@@ -261,15 +261,27 @@ class _FlatObjects:
     offsets: list[int]
 
 
-def _flatten(drafts: list[SceneDraft], neutral: frozenset[str], strength: float) -> _FlatObjects:
+#: Per scene, (N,) multipliers of the move, removal and state factors of its objects (a visit
+#: sequence's habit and tidy factors, :mod:`vsg_sim.synth.visits`).
+ExtraFactors = tuple[FloatArray, FloatArray, FloatArray]
+
+
+def _flatten(
+    drafts: list[SceneDraft],
+    neutral: frozenset[str],
+    strength: float,
+    extra: list[ExtraFactors] | None = None,
+) -> _FlatObjects:
     """The context factors and support structure of every scene's objects, concatenated."""
     labels: list[str] = []
     fm_l, fr_l, fs_l, w_l, sup_l, stateful_l, door_l = [], [], [], [], [], [], []
     offsets = [0]
-    for d in drafts:
+    for k, d in enumerate(drafts):
         fm, fr, fs = context_factors(d, neutral)
         if strength != 1.0:  # the default path stays bit-identical
             fm, fr, fs = fm**strength, fr**strength, fs**strength
+        if extra is not None:
+            fm, fr, fs = fm * extra[k][0], fr * extra[k][1], fs * extra[k][2]
         fm_l.append(fm)
         fr_l.append(fr)
         fs_l.append(fs)
@@ -354,16 +366,18 @@ def change_probabilities(
     state_rate: float,
     neutral: frozenset[str] = frozenset(),
     strength: float = 1.0,
+    extra: list[ExtraFactors] | None = None,
 ) -> list[ChangeProbabilities]:
     """Per scene: own and effective probabilities, normalised per class over all scenes.
 
     ``strength`` is the context strength ``s``: every object's context factors are raised to
     the power ``s`` before the per-class scales are solved, and below 1 an object follows its
     support's removal or move with probability ``s`` only (module docstring; 1: unchanged,
-    0: the class rates alone).
+    0: the class rates alone). ``extra`` multiplies the (raised) factors of every scene's
+    objects before the scales are solved, so the class marginals stay matched.
     """
     follow = min(1.0, strength)
-    flat = _flatten(drafts, neutral, strength)
+    flat = _flatten(drafts, neutral, strength, extra)
     names = sorted(set(flat.labels))
     index = {x: i for i, x in enumerate(names)}
     cls = np.array([index[x] for x in flat.labels], dtype=np.int64)

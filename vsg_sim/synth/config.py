@@ -17,6 +17,14 @@ from typing import Any
 
 GENERATOR_VERSION = 1
 GROUND_TRUTH_FILE = "synthetic_ground_truth.json"
+#: Visit sequences (``SynthConfig.visits >= 1``) also carry the visit times in this file.
+VISITS_FILE = "visits.json"
+#: The longest visit sequence the generator writes, and the defaults of its knobs (chosen so
+#: that the real cross-rescan persistence statistic is matched: docs/long_term.md).
+MAX_VISITS = 20
+DEFAULT_VISITS = 5
+DEFAULT_HABIT_SPREAD = 1.5
+DEFAULT_TIDY_FACTOR = 8.0
 CONFIG_FILE = "synthetic_config.json"
 
 #: Real 3RScan figures (module docstring): rescans per reference.
@@ -95,6 +103,21 @@ class SynthConfig:
             calibrated default, 0 leaves only the class rates (and what the support cascade
             implies), above 1 strengthens every factor; the per-class marginals are matched
             at every ``s``. The scene activity's spread is ``activity_sigma``.
+        visits: 0 (default) for the single-visit form: every reference has its rescans drawn
+            independently from it, as many as ``rescan_histogram`` says. ``T >= 1``: every
+            reference has exactly ``T`` rescans, the visits of a chained change process (visit
+            ``t + 1`` is drawn from the realised scene of visit ``t`` with the context
+            recomputed; :mod:`vsg_sim.synth.visits`).
+        habit_spread: log-normal spread ``sigma_h`` of the per-object habit factor of a visit
+            sequence (mean 1; it multiplies the object's move and state-change factors at every
+            visit and is not visible from the scene graph): 0 means no habit. Used only when
+            ``visits >= 1``.
+        tidy_factor: a sequence's object displaced from its home (its reference pose) is that
+            many times as likely to move as the same object at home, and a displaced object
+            that moves is put back home (where it fits) with probability
+            :data:`vsg_sim.synth.visits.PUT_BACK`. Used only when ``visits >= 1``.
+        visit_interval_days: mean days between two visits (the visit times of a sequence are
+            cumulative exponential gaps with this mean). Used only when ``visits >= 1``.
     """
 
     num_scenes: int = 478
@@ -110,6 +133,10 @@ class SynthConfig:
     state_change_rate: float = PAPER_STATE_CHANGE_RATE
     seed: int = 0
     context_strength: float = 1.0
+    visits: int = 0
+    habit_spread: float = DEFAULT_HABIT_SPREAD
+    tidy_factor: float = DEFAULT_TIDY_FACTOR
+    visit_interval_days: float = 7.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.num_scenes, int) or self.num_scenes < 1:
@@ -165,6 +192,20 @@ class SynthConfig:
             raise ValueError(
                 f"SynthConfig.context_strength must be in [0, 4], got {self.context_strength!r}"
             )
+        if not isinstance(self.visits, int) or not 0 <= self.visits <= MAX_VISITS:
+            raise ValueError(
+                f"SynthConfig.visits must be an int in [0, {MAX_VISITS}] (0: single-visit form), "
+                f"got {self.visits!r}"
+            )
+        for name, top in (("habit_spread", 2.0), ("tidy_factor", 20.0)):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and 0.0 <= v <= top):
+                raise ValueError(f"SynthConfig.{name} must be in [0, {top:g}], got {v!r}")
+        if self.tidy_factor < 1.0:
+            raise ValueError(f"SynthConfig.tidy_factor must be >= 1, got {self.tidy_factor!r}")
+        v = self.visit_interval_days
+        if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+            raise ValueError(f"SynthConfig.visit_interval_days must be > 0, got {v!r}")
         if not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(f"SynthConfig.seed must be a non-negative int, got {self.seed!r}")
 
@@ -176,7 +217,10 @@ class SynthConfig:
         return (c[0], c[1], c[2])
 
     def rescan_counts(self) -> dict[int, int]:
-        """Rescans per reference -> number of references, scaled to ``num_scenes``."""
+        """Rescans per reference -> number of references, scaled to ``num_scenes`` (a visit
+        sequence set: ``visits`` rescans for every reference)."""
+        if self.visits:
+            return {self.visits: self.num_scenes}
         keys = [k for k, _ in self.rescan_histogram]
         scaled = _scale_counts([n for _, n in self.rescan_histogram], self.num_scenes)
         return {k: n for k, n in zip(keys, scaled, strict=True) if n > 0}
@@ -187,6 +231,9 @@ class SynthConfig:
         d["splits"] = list(self.splits) if self.splits is not None else None
         if self.context_strength == 1.0:
             del d["context_strength"]  # keeps the files of version-1 defaults byte-identical
+        if self.visits == 0:  # likewise: the sequence knobs mean nothing without visits
+            for name in ("visits", "habit_spread", "tidy_factor", "visit_interval_days"):
+                del d[name]
         return d
 
     @staticmethod

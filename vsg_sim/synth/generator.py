@@ -37,6 +37,7 @@ from vsg_sim.synth.config import (
     GENERATOR_VERSION,
     GROUND_TRUTH_FILE,
     REAL_CLASS_RATES,
+    VISITS_FILE,
     SynthConfig,
     SynthError,
 )
@@ -44,18 +45,39 @@ from vsg_sim.synth.drafts import draft_scenes
 from vsg_sim.synth.ground_truth import GeneratorTruth
 from vsg_sim.synth.realise import realise_scene
 from vsg_sim.synth.rooms import EXTRAS
+from vsg_sim.synth.visits import VisitTimes, generate_visits
 
 
 def generate(
     config: SynthConfig | None = None, taxonomy: Taxonomy | None = None
 ) -> tuple[Dataset, GeneratorTruth]:
-    """Generate the data set and its exact ground truth (deterministic in ``config.seed``)."""
+    """Generate the data set and its exact ground truth (deterministic in ``config.seed``).
+
+    With ``config.visits >= 1`` the rescans are chained visits (:mod:`vsg_sim.synth.visits`)
+    and the ground truth is given per consecutive pair; :func:`generate_with_times` also
+    returns their visit times.
+    """
+    dataset, truth, _ = generate_with_times(config, taxonomy)
+    return dataset, truth
+
+
+def generate_with_times(
+    config: SynthConfig | None = None, taxonomy: Taxonomy | None = None
+) -> tuple[Dataset, GeneratorTruth, VisitTimes | None]:
+    """:func:`generate`, with the visit times of a visit-sequence set (``None`` otherwise)."""
     config = config or SynthConfig()
     taxonomy = taxonomy or default_taxonomy()
     for lab in _all_labels():
         taxonomy.class_id(lab)  # raises TaxonomyError with suggestions if a label is unknown
     rng = np.random.default_rng(config.seed)
     drafts = draft_scenes(config, rng, taxonomy)
+    if config.visits:
+        seq_scenes, seq_truths, times = generate_visits(drafts, config, taxonomy)
+        return (
+            Dataset(tuple(seq_scenes), taxonomy.digest()),
+            GeneratorTruth(GENERATOR_VERSION, config.seed, tuple(seq_truths)),
+            times,
+        )
     probs = change_probabilities(
         drafts, taxonomy, config.state_change_rate, strength=config.context_strength
     )
@@ -65,9 +87,8 @@ def generate(
         scene, pair_truths = realise_scene(d, p, config, taxonomy)
         scenes.append(scene)
         truths += pair_truths
-    return Dataset(tuple(scenes), taxonomy.digest()), GeneratorTruth(
-        GENERATOR_VERSION, config.seed, tuple(truths)
-    )
+    truth = GeneratorTruth(GENERATOR_VERSION, config.seed, tuple(truths))
+    return Dataset(tuple(scenes), taxonomy.digest()), truth, None
 
 
 def activity_blind_probabilities(
@@ -129,7 +150,7 @@ def write_synthetic(
     if out.exists() and not overwrite:
         raise OutputError(f"{out}: already exists (pass overwrite=True to replace it)")
     taxonomy = default_taxonomy()
-    dataset, truth = generate(config, taxonomy)
+    dataset, truth, times = generate_with_times(config, taxonomy)
     sidecars = {
         GROUND_TRUTH_FILE: truth.to_json(),
         CONFIG_FILE: {
@@ -139,5 +160,7 @@ def write_synthetic(
             "config": config.to_json(),
         },
     }
+    if times is not None:
+        sidecars[VISITS_FILE] = times.to_json()
     write_dataset(dataset, out, taxonomy, sidecars=sidecars, overwrite=overwrite)
     return out

@@ -246,24 +246,91 @@ def _is_floor_furniture(b: RoomBuilder, o: Obj) -> bool:
     return o.floor_item and o.support == b.floor and o.label not in _SMALL_FLOOR
 
 
+@dataclass(frozen=True)
+class Home:
+    """Where an object of a visit sequence belongs (its pose when it entered the scene).
+
+    ``support`` is the row of its home support in the current visit's objects (-1: none or
+    gone); the other fields are :class:`~vsg_sim.synth.objects.Obj`'s.
+    """
+
+    centroid: FloatArray
+    yaw: float
+    support: int
+    surface: str
+    level: int
+    rel: str
+    floor_item: bool
+
+    def distance(self, o: Obj) -> float:
+        """Metres between the object's centroid and its home centroid."""
+        return float(np.linalg.norm(o.centroid - self.centroid))
+
+
+@dataclass(frozen=True)
+class PutBack:
+    """Displaced objects of a visit sequence that move are put back home with ``probability``
+    (``homes``: row -> home of every displaced object)."""
+
+    homes: dict[int, Home]
+    probability: float
+
+
+def _put_back(
+    b: RoomBuilder, i: int, home: Home, skip: set[int], min_move: float, removed: BoolArray
+) -> bool:
+    """Put object ``i`` back at its home pose if it is far enough (a move the labels see) and
+    its home is free: floor furniture where its footprint fits, a small object where its home
+    support still stands at its own home."""
+    o = b.objs[i]
+    if home.distance(o) < min_move:
+        return False
+    if _is_floor_furniture(b, o):
+        x, y = float(home.centroid[0]), float(home.centroid[1])
+        poly = footprint_list(x, y, float(o.extent[0]), float(o.extent[1]), home.yaw)
+        if not _fits_except(b, poly, skip | {i}):
+            return False
+    elif home.support >= 0 and (home.support >= len(removed) or removed[home.support]):
+        return False
+    o.centroid = home.centroid.copy()
+    o.yaw = home.yaw
+    o.support, o.surface, o.level, o.rel = home.support, home.surface, home.level, home.rel
+    o.floor_item = home.floor_item
+    return True
+
+
 def _apply_moves(
     b: RoomBuilder,
     ref_objs: list[Obj],
     out: Outcome,
     rng: np.random.Generator,
     min_move: float,
+    put_back: PutBack | None = None,
 ) -> None:
     """Move the objects of ``b.objs`` (the rescan's) that moved: furniture and mounted objects
     first, then the objects riding along on a moved support, then small objects to new places
-    (they need the furniture's new poses)."""
+    (they need the furniture's new poses). ``put_back`` (visit sequences only; ``None`` draws
+    nothing more) sends displaced objects home first."""
     objs = b.objs
     skip = {i for i in range(len(objs)) if out.removed[i]}
     for i in skip:
         objs[i].floor_item = False  # removed furniture frees its footprint
     n = len(objs)
+    back: set[int] = set()
+    if put_back is not None:
+        for i in sorted(put_back.homes):
+            o = objs[i]
+            if not out.own_moved[i] or o.label == "door" or rng.random() >= put_back.probability:
+                continue
+            small = not _is_floor_furniture(b, o) and o.surface != "wall"
+            sup = put_back.homes[i].support
+            if small and (sup in put_back.homes or (sup >= 0 and out.moved[sup])):
+                continue  # its home support is itself displaced, or moves now
+            if _put_back(b, i, put_back.homes[i], skip, min_move, out.removed):
+                back.add(i)
     for i in range(n):
         o = objs[i]
-        if not out.own_moved[i] or o.label == "door":
+        if not out.own_moved[i] or o.label == "door" or i in back:
             continue
         if _is_floor_furniture(b, o):
             _move_furniture(b, i, rng, min_move, skip)
@@ -280,6 +347,7 @@ def _apply_moves(
         o = objs[i]
         if (
             out.own_moved[i]
+            and i not in back
             and o.label != "door"
             and not (o.surface == "wall")
             and not _is_floor_furniture(b, o)
@@ -331,9 +399,11 @@ def _realise_rescan(
     config: SynthConfig,
     taxonomy: Taxonomy,
     rng: np.random.Generator,
+    put_back: PutBack | None = None,
 ) -> _RealisedRescan:
     """One rescan, in the room frame: draw the outcome, move, change, jitter and add objects
-    (in that order: the random draws are the generator's), then the rescan's frame."""
+    (in that order: the random draws are the generator's), then the rescan's frame.
+    ``put_back``: a visit sequence's displaced objects (:func:`_apply_moves`)."""
     b = d.builder
     ref_objs = b.objs
     out = draw_outcome(d, p, rng)
@@ -341,7 +411,7 @@ def _realise_rescan(
     saved_objs, saved_rng = b.objs, b.rng
     b.objs, b.rng = objs, rng  # the builder places into the rescan's objects
     try:
-        _apply_moves(b, ref_objs, out, rng, config.min_move)
+        _apply_moves(b, ref_objs, out, rng, config.min_move, put_back)
         nonrigid = _apply_state_changes(objs, out, rng, taxonomy)
         motions: dict[int, FloatArray] = {}
         for i in range(len(objs)):
