@@ -306,3 +306,35 @@ def test_web_viewer_screenshot_tiny(synthetic_root: Path, tmp_path: Path) -> Non
     shot = tmp_path / "shot.jpg"
     assert run_main("web_viewer_screenshot", tmp_path / "run" / "benchmark.rrd", "--out", shot) == 0
     assert shot.read_bytes()[:3] == b"\xff\xd8\xff"  # JPEG
+
+
+def test_persistence_tiny(capsys: pytest.CaptureFixture[str]) -> None:
+    assert run_main("persistence", "--scenes", "8", "--seeds", "0", "--resamples", "50") == 0
+    out = json.loads(capsys.readouterr().out)
+    rows = out["generated"]["settings"]
+    assert set(rows) == {"default", "none"} and "real" not in out
+    assert rows["default"]["seeds"]["0"]["scenes"] == 8
+
+
+def test_persistence_matches_the_real_statistic(
+    shared_public: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Issue 22: on the public metadata the statistic is 0.555 / 0.055 over 9,138 triples of 30
+    references; the default multi-visit set (478 references, 5 visits, seed 0) lands inside
+    both real scene-bootstrap intervals, and switching habit and tidying off does not."""
+    argv = ["--real-root", shared_public, "--seeds", "0", "--resamples", "500"]
+    assert run_main("persistence", *argv, "--settings", "default,none") == 0
+    out = json.loads(capsys.readouterr().out)
+    real = out["real"]
+    assert (real["triples"], real["scenes"]) == (9138, 30)
+    assert abs(real["p_moved_given_moved"] - 0.555) < 0.001
+    assert abs(real["p_moved_given_still"] - 0.0547) < 0.0005
+    inside = {}
+    for name, row in out["generated"]["settings"].items():
+        gen = row["seeds"]["0"]
+        inside[name] = all(
+            lo <= gen[key] <= hi
+            for key in ("p_moved_given_moved", "p_moved_given_still")
+            for lo, hi in [real[f"{key}_ci95"]]
+        )
+    assert inside == {"default": True, "none": False}, out["generated"]

@@ -113,6 +113,10 @@ SYNTH_REACH: Reach = {
     "activity_sigma": (["--activity-spread", "0.2"], 0.2),
     "objects_per_scan": (["--objects-per-scan", "14"], 14.0),
     "max_objects": (["--max-objects", "60"], 60),
+    "visits": (["--visits", "3"], 3),
+    "habit_spread": (["--habit-spread", "0"], 0.0),
+    "tidy_factor": (["--tidy-factor", "2"], 2.0),
+    "visit_interval_days": (["--visit-interval", "3"], 3.0),
 }
 
 LABEL_REACH: Reach = {

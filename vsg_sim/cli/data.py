@@ -3,6 +3,7 @@
 Sub-commands::
 
     generate --out DIR [--scenes N] [--seed S] [--context-strength S] [--activity-spread SIGMA]
+             [--visits [T]] [--habit-spread H] [--tidy-factor F] [--visit-interval DAYS]
              [--overwrite]                                     write a synthetic 3RScan folder
     validate [DIR]                                             read everything, check it
     stats [DIR] [--json] [--epsilon E] [--position-rule R]     counts and change rates
@@ -26,6 +27,7 @@ from vsg_sim.data.labels import POSITION_RULES, VARIABILITIES, LabelConfig, pair
 from vsg_sim.data.reader import load_dataset
 from vsg_sim.data.statistics import dataset_statistics, format_statistics
 from vsg_sim.synth import SynthConfig, resolve_data_root
+from vsg_sim.synth.config import DEFAULT_VISITS, MAX_VISITS
 
 _SYNTH = SynthConfig()
 _LABELS = LabelConfig()
@@ -58,7 +60,23 @@ def synth_config_from_args(args: argparse.Namespace) -> SynthConfig:
         activity_sigma=args.activity_spread,
         objects_per_scan=args.objects_per_scan,
         max_objects=args.max_objects,
+        visits=args.visits,
+        habit_spread=args.habit_spread,
+        tidy_factor=args.tidy_factor,
+        visit_interval_days=args.visit_interval,
     )
+
+
+#: SynthConfig field -> its flag, so that a refused value names what the user typed.
+_FLAG_OF_FIELD = {
+    "num_scenes": "--scenes",
+    "context_strength": "--context-strength",
+    "activity_sigma": "--activity-spread",
+    "visits": "--visits",
+    "habit_spread": "--habit-spread",
+    "tidy_factor": "--tidy-factor",
+    "visit_interval_days": "--visit-interval",
+}
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
@@ -67,12 +85,17 @@ def cmd_generate(args: argparse.Namespace) -> int:
     try:
         config = synth_config_from_args(args)
     except ValueError as exc:  # name the flags, not the dataclass fields
+        text = str(exc)
+        for name, flag in _FLAG_OF_FIELD.items():
+            if f"SynthConfig.{name} " in text:
+                raise ValueError(f"{text} (flag {flag})") from None
         raise ValueError(
-            f"{exc} (flags --objects-per-scan {args.objects_per_scan:g}, --max-objects "
+            f"{text} (flags --objects-per-scan {args.objects_per_scan:g}, --max-objects "
             f"{args.max_objects}; a scan holds at least 8 objects)"
         ) from None
     out = write_synthetic(args.out, config, overwrite=args.overwrite)
-    print(f"wrote {config.num_scenes} scenes to {out}")
+    visits = f", {config.visits} visits each" if config.visits else ""
+    print(f"wrote {config.num_scenes} scenes{visits} to {out}")
     return 0
 
 
@@ -166,6 +189,40 @@ def _add_generate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> N
         type=int,
         default=_SYNTH.max_objects,
         help=f"most objects of a scan ({_SYNTH.max_objects}, real 3RScan's)",
+    )
+    g.add_argument(
+        "--visits",
+        type=int,
+        nargs="?",
+        const=DEFAULT_VISITS,
+        default=_SYNTH.visits,
+        metavar="T",
+        help="write visit sequences: every reference gets T chained rescans, in order, with "
+        f"their times in visits.json (flag alone: {DEFAULT_VISITS}; at most {MAX_VISITS}; "
+        "default: the single-visit form, rescans drawn independently from the reference)",
+    )
+    g.add_argument(
+        "--habit-spread",
+        type=float,
+        default=_SYNTH.habit_spread,
+        metavar="H",
+        help="log-normal sigma of the per-object habit of a visit sequence, invisible in the "
+        f"scene graph (0: none; {_SYNTH.habit_spread:g}, matched to real 3RScan's persistence)",
+    )
+    g.add_argument(
+        "--tidy-factor",
+        type=float,
+        default=_SYNTH.tidy_factor,
+        metavar="F",
+        help="a sequence's displaced object is F times as likely to move (and is often put "
+        f"back home) ({_SYNTH.tidy_factor:g}; 1: no tidying)",
+    )
+    g.add_argument(
+        "--visit-interval",
+        type=float,
+        default=_SYNTH.visit_interval_days,
+        metavar="DAYS",
+        help=f"mean days between visits ({_SYNTH.visit_interval_days:g})",
     )
     g.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
     g.set_defaults(func=cmd_generate)

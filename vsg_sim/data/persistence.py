@@ -19,6 +19,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from itertools import permutations
+from typing import Any
 
 import numpy as np
 
@@ -120,21 +121,18 @@ def dataset_triples(dataset: Dataset) -> PersistenceTriples:
 
 
 def metadata_triples(
-    scenes_index: Iterable[Mapping[str, object]], objects_by_scan: Mapping[str, Mapping[int, str]]
+    scenes_index: Iterable[Mapping[str, Any]], objects_by_scan: Mapping[str, Mapping[int, str]]
 ) -> PersistenceTriples:
-    """Triples from 3RScan's ``3RScan.json`` entries and the labelled objects of the
-    references (scan id -> instance id -> label, e.g. the 3DSSG subset's); references without
-    labelled objects are skipped."""
+    """Triples from the entries of :func:`~vsg_sim.data.read_scenes_index` (3RScan.json) and
+    the labelled objects of the references (scan id -> instance id -> label, e.g. the 3DSSG
+    subset's); references without labelled objects are skipped."""
     records = []
     for entry in scenes_index:
         ref = str(entry["reference"])
         if ref not in objects_by_scan:
             continue
         keep = [i for i, lab in objects_by_scan[ref].items() if lab not in STRUCTURAL_LABELS]
-        rescans = entry.get("scans") or []
-        if not isinstance(rescans, list):
-            raise ValueError(f"reference {ref}: 'scans' is not a list")
-        moved = [{int(r["instance_reference"]) for r in s.get("rigid", [])} for s in rescans]
+        moved = [set(np.asarray(a.rigid_ids).tolist()) for a in entry["rescans"]]
         records.append((ref, keep, moved))
     return triples_from_rescans(records)
 

@@ -17,8 +17,6 @@ from typing import Any
 
 GENERATOR_VERSION = 1
 GROUND_TRUTH_FILE = "synthetic_ground_truth.json"
-#: Visit sequences (``SynthConfig.visits >= 1``) also carry the visit times in this file.
-VISITS_FILE = "visits.json"
 #: The longest visit sequence the generator writes, and the defaults of its knobs (chosen so
 #: that the real cross-rescan persistence statistic is matched: docs/long_term.md).
 MAX_VISITS = 20

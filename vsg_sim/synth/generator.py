@@ -30,6 +30,7 @@ import numpy as np
 from vsg_sim.data.fileio import OutputError
 from vsg_sim.data.scene import Dataset, FloatArray, IntArray
 from vsg_sim.data.taxonomy import Taxonomy, default_taxonomy
+from vsg_sim.data.visits import VISITS_FILE, VisitTimes
 from vsg_sim.synth.catalogue import SIZES
 from vsg_sim.synth.change import CONTEXT_FACTORS, change_probabilities
 from vsg_sim.synth.config import (
@@ -37,7 +38,6 @@ from vsg_sim.synth.config import (
     GENERATOR_VERSION,
     GROUND_TRUTH_FILE,
     REAL_CLASS_RATES,
-    VISITS_FILE,
     SynthConfig,
     SynthError,
 )
@@ -45,7 +45,7 @@ from vsg_sim.synth.drafts import draft_scenes
 from vsg_sim.synth.ground_truth import GeneratorTruth
 from vsg_sim.synth.realise import realise_scene
 from vsg_sim.synth.rooms import EXTRAS
-from vsg_sim.synth.visits import VisitTimes, generate_visits
+from vsg_sim.synth.visits import generate_visits
 
 
 def generate(

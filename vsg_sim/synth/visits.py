@@ -25,7 +25,7 @@ against the reference (``rigid`` motions composed over the visits, ``removed`` a
 ``nonrigid`` since the reference), test rescans included: labels of a pair of two visits are
 derived through the reference and need the transforms. The visit times (days since the
 reference, cumulative exponential gaps with mean :attr:`SynthConfig.visit_interval_days`) go
-to :data:`VISITS_FILE`.
+to :data:`vsg_sim.data.visits.VISITS_FILE`.
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ import numpy as np
 
 from vsg_sim.data.scene import FloatArray, IntArray, RescanAnnotation, Scan, Scene
 from vsg_sim.data.taxonomy import Taxonomy
+from vsg_sim.data.visits import VisitTimes
 from vsg_sim.synth.change import ChangeProbabilities, ExtraFactors, change_probabilities
 from vsg_sim.synth.config import SynthConfig
 from vsg_sim.synth.drafts import SceneDraft
@@ -58,19 +59,6 @@ from vsg_sim.synth.realise import (
 PUT_BACK = 0.6
 #: Centroid distance from home beyond which an object counts as displaced (the labels' epsilon).
 DISPLACED = 0.1
-
-
-@dataclass(frozen=True)
-class VisitTimes:
-    """Per scene, the visit times in days since the reference (reference first: 0)."""
-
-    days: dict[str, tuple[float, ...]]
-
-    def to_json(self) -> dict[str, object]:
-        return {
-            "unit": "days since the reference scan",
-            "scenes": {k: [round(x, 4) for x in v] for k, v in sorted(self.days.items())},
-        }
 
 
 @dataclass

@@ -1,0 +1,113 @@
+"""Cross-visit persistence: real 3RScan against the multi-visit generator (issue 22).
+
+Usage::
+
+    .venv/bin/python benchmarks/persistence.py --real-root DIR [--scenes 478] [--visits 5]
+        [--seeds 0,1,2] [--settings default,none] [--out FILE]
+
+``DIR`` holds the public ``3RScan.json`` and ``3DSSG_subset_relationships_validation.json``
+(where a user downloads them: docs/real_data.md). The statistic (vsg_sim.data.persistence):
+over every non-structural reference object and every ordered pair (A, B) of two rescans of
+its reference, P(moved in B | moved in A) and P(moved in B | not moved in A), "moved" meaning
+listed in the rescan's ``rigid`` list, with percentile intervals from a bootstrap over
+references. Each generated set (``--scenes`` references, ``--visits`` chained visits, each data
+seed) is measured the same way; ``default`` is the shipped habit spread and tidy factor,
+``none`` turns both off (habit 0, tidy 1: chained visits without memory of a home).
+Prints one JSON object (``--out`` also writes it); a smoke run: ``--scenes 8 --seeds 0``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from vsg_sim.data.fileio import atomic_write_json
+from vsg_sim.data.formats import DatasetWarning
+from vsg_sim.data.persistence import dataset_triples, metadata_triples, persistence
+from vsg_sim.data.reader import read_scenes_index
+from vsg_sim.data.subset import read_3dssg_subset
+from vsg_sim.data.taxonomy import default_taxonomy
+from vsg_sim.learning.experiments.real_data import merge_subset
+from vsg_sim.synth import SynthConfig, generate
+from vsg_sim.synth.config import DEFAULT_HABIT_SPREAD, DEFAULT_TIDY_FACTOR
+
+SETTINGS = {
+    "default": (DEFAULT_HABIT_SPREAD, DEFAULT_TIDY_FACTOR),
+    "none": (0.0, 1.0),
+    "habit_only": (DEFAULT_HABIT_SPREAD, 1.0),
+}
+SUBSET_FILE = "3DSSG_subset_relationships_validation.json"
+
+
+def real_statistic(root: Path, resamples: int) -> dict[str, object]:
+    """The statistic on the public metadata under ``root``."""
+    taxonomy = default_taxonomy()
+    with warnings.catch_warnings():  # real 3RScan's known quirks (rigid objects listed twice)
+        warnings.simplefilter("ignore", DatasetWarning)
+        index = read_scenes_index(root / "3RScan.json")
+    graphs = merge_subset(read_3dssg_subset(root / SUBSET_FILE, taxonomy), root / SUBSET_FILE)
+    objects = {
+        scan: {int(i): taxonomy.classes[int(c)].label for i, c in zip(ids, cls, strict=True)}
+        for scan, (ids, cls, _) in graphs.items()
+    }
+    triples = metadata_triples(index, objects)
+    return persistence(triples, np.random.default_rng(0), resamples).to_json()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--real-root", type=Path, default=None, help="public 3RScan metadata folder")
+    ap.add_argument("--scenes", type=int, default=SynthConfig.num_scenes)
+    ap.add_argument("--visits", type=int, default=5)
+    ap.add_argument("--seeds", default="0,1,2", help="data seeds (comma-separated)")
+    ap.add_argument("--settings", default="default,none", help=f"of {sorted(SETTINGS)}")
+    ap.add_argument("--resamples", type=int, default=2000)
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args(argv)
+    settings = [s for s in args.settings.split(",") if s]
+    unknown = sorted(set(settings) - set(SETTINGS))
+    if unknown:
+        ap.error(f"--settings: unknown {unknown}; expected some of {sorted(SETTINGS)}")
+    seeds = [int(s) for s in args.seeds.split(",") if s]
+    out: dict[str, object] = {
+        "command": "python benchmarks/persistence.py " + " ".join(argv or sys.argv[1:]),
+        "statistic": "P(moved in B | moved in A), P(moved in B | not moved in A); "
+        "non-structural reference objects, ordered rescan pairs, moved = listed in 'rigid'",
+    }
+    if args.real_root is not None:
+        out["real"] = real_statistic(args.real_root, args.resamples)
+    generated: dict[str, dict[str, object]] = {}
+    for name in settings:
+        habit, tidy = SETTINGS[name]
+        rows = {}
+        for seed in seeds:
+            config = SynthConfig(
+                num_scenes=args.scenes,
+                seed=seed,
+                visits=args.visits,
+                habit_spread=habit,
+                tidy_factor=tidy,
+            )
+            t0 = time.perf_counter()
+            dataset, _ = generate(config)
+            seconds = time.perf_counter() - t0
+            stat = persistence(dataset_triples(dataset), np.random.default_rng(0), args.resamples)
+            rows[str(seed)] = {**stat.to_json(), "generate_s": round(seconds, 1)}
+            print(f"{name} seed {seed}: {rows[str(seed)]}", file=sys.stderr)
+        generated[name] = {"habit_spread": habit, "tidy_factor": tidy, "seeds": rows}
+    out["generated"] = {"scenes": args.scenes, "visits": args.visits, "settings": generated}
+    if args.out is not None:
+        atomic_write_json(args.out, out)
+    sys.stdout.write(json.dumps(out, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
