@@ -94,6 +94,8 @@ class EpisodeTrace:
         distance_to_change: metres charged when the 1st, 2nd, ... change was found.
         success: ``n`` changes were found.
         trajectory: the poses the base went through, start included.
+        sensed: every object the inspector sensed, in the order it was first sensed (what the
+            robot observed of the scene; a long-term belief learns from exactly these).
         info: what the planner reported of the episode when it ended (:meth:`Planner.
             episode_info <vsg_sim.planners.base.Planner.episode_info>`), e.g. ``{"exact":
             False, "fallback": "expected_distance"}`` of the Bayes-optimal planner.
@@ -104,6 +106,7 @@ class EpisodeTrace:
     distance_to_change: list[float] = field(default_factory=list)
     success: bool = False
     trajectory: list[Pose] = field(default_factory=list)
+    sensed: list[int] = field(default_factory=list)
     info: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -159,6 +162,8 @@ def run_episode(
         trace.distance += float(inspection.distance if cost is None else cost[node, target + 1])
         visited, changed = visited.copy(), changed.copy()  # observations are immutable
         for j, reported in inspection.sensed:
+            if not visited[j]:
+                trace.sensed.append(j)
             visited[j] = True
             if reported and counted[j] and not changed[j]:
                 changed[j] = True

@@ -13,6 +13,7 @@ distributed (:mod:`vsg_sim.runtime.executor`).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -32,7 +33,7 @@ from vsg_sim.data.labels import pair_labels
 from vsg_sim.data.scene import Dataset
 from vsg_sim.envs.inspection import EnvInspector, planning_problem
 from vsg_sim.planners import MatrixInspector, Need, prepare_planner, run_episode
-from vsg_sim.planners.episode import Inspector
+from vsg_sim.planners.episode import EpisodeTrace, Inspector
 from vsg_sim.planners.tsp import TspConfig
 
 FloatArray = NDArray[np.float64]
@@ -49,6 +50,7 @@ __all__ = [
     "run_pair",
     "run_trial_episode",
     "support_indices",
+    "trial_episode",
 ]
 
 
@@ -232,13 +234,18 @@ class WorkerContext:
         counted = np.any(y & mask & self.protocol.columns[None, None, :], axis=2)  # (K, N_all)
         return np.asarray(counted[:, np.searchsorted(f.instance_ids, ids)])
 
-    def supply(self, job: PairJob, data: PairData) -> Any:
-        """What meets each planner need on ``job`` (the env reset on it), in its counted form."""
+    def supply(self, job: PairJob, data: PairData, beliefs: FloatArray | None = None) -> Any:
+        """What meets each planner need on ``job`` (the env reset on it), in its counted form.
+
+        ``beliefs``: (N, 3) probabilities of the env's objects that stand in for DeltaVSG's
+        prediction (a long-term belief, :mod:`vsg_sim.benchmark.long_term`)."""
         ids = self.env.object_ids
         protocol = self.protocol
 
         def get(need: Need) -> Any:
             if need is Need.MODEL_PROBABILITIES:
+                if beliefs is not None:
+                    return counted_probabilities(beliefs, protocol)
                 pid, p = self.predicted(job.prior_id)
                 return counted_probabilities(p[np.searchsorted(pid, ids)], protocol)
             if need is Need.TRUE_PROBABILITIES:
@@ -347,6 +354,19 @@ def run_trial_episode(
     context: WorkerContext, job: PairJob, n: int, planner_name: str, seed: int
 ) -> EpisodeResult:
     """One planner on trial (pair, n), from the start pose drawn by ``seed``."""
+    return trial_episode(context, job, n, planner_name, seed)[0]
+
+
+def trial_episode(
+    context: WorkerContext,
+    job: PairJob,
+    n: int,
+    planner_name: str,
+    seed: int,
+    beliefs: Callable[[NDArray[np.int64]], FloatArray] | None = None,
+) -> tuple[EpisodeResult, EpisodeTrace]:
+    """:func:`run_trial_episode` with its trace; ``beliefs(env object ids) -> (N, 3)`` stands
+    in for DeltaVSG's prediction (:meth:`WorkerContext.supply`)."""
     t0 = time.perf_counter()
     env = context.env
     protocol = context.protocol
@@ -363,7 +383,7 @@ def run_trial_episode(
     planner, problem, realised = prepare_planner(
         planner_name,
         base,
-        context.supply(job, data),
+        context.supply(job, data, None if beliefs is None else beliefs(env.object_ids)),
         tsp_config=TspConfig(deterministic=True, seed=seed),
     )
     inspector: Inspector
@@ -376,7 +396,7 @@ def run_trial_episode(
     trace = run_episode(
         planner, problem, inspector, realised=realised, counts=data.counted, charge=charge
     )
-    return EpisodeResult(
+    result = EpisodeResult(
         pair=job.index,
         scene_id=job.scene_id,
         prior_id=job.prior_id,
@@ -393,6 +413,7 @@ def run_trial_episode(
         trajectory=trace.trajectory,
         info=trace.info,
     )
+    return result, trace
 
 
 def _trajectory_points(

@@ -8,6 +8,12 @@ from the field (``tests/cli/test_flags_match_configs.py`` checks both); the modu
 default synthetic set of every data seed, each with the DeltaVSG trained on it
 (``DIR/deltavsg-dataS-seedT.pt``), and summarises the headline figures over data sets
 (:mod:`vsg_sim.benchmark.replication`); without ``--data-seeds`` the command is unchanged.
+
+``--visits [T]`` (alone: 5) runs the long-term benchmark instead
+(:mod:`vsg_sim.benchmark.long_term`): every test place visited T times by Coverage,
+VSG-Planner on the static and on the online VSG, the history-only planner and the oracle,
+``--n`` changes to find per visit (one value, default 3), ``--max-pairs`` places; its outputs
+go to ``--out`` (default ``runs/long_term``).
 """
 
 from __future__ import annotations
@@ -28,6 +34,9 @@ from vsg_sim.benchmark import (
     run_benchmark,
 )
 from vsg_sim.benchmark.config import protocol_preset
+from vsg_sim.benchmark.long_term import DEFAULT_VISITS as LONG_TERM_VISITS
+from vsg_sim.benchmark.long_term import OUTPUT_FILES as LONG_TERM_FILES
+from vsg_sim.benchmark.long_term import LongTermConfig, run_long_term
 from vsg_sim.benchmark.protocol import CHARGES, METRICS, PROTOCOLS, SENSINGS, Protocol
 from vsg_sim.cli.common import field_default, run_command
 from vsg_sim.cli.executors import add_executor_arguments, executor_config_from_args
@@ -37,6 +46,8 @@ from vsg_sim.runtime import RunInterrupted
 
 #: Fields of :class:`BenchmarkConfig` that no flag sets, and why (none: every field has one).
 FIELDS_WITHOUT_FLAGS: dict[str, str] = {}
+#: Places of a ``--visits --quick`` run.
+QUICK_PLACES = 12
 
 
 def _default(name: str) -> Any:
@@ -64,6 +75,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--restart", action="store_true", help="discard an interrupted run in --out and start over"
+    )
+    parser.add_argument(
+        "--visits",
+        type=int,
+        nargs="?",
+        const=LONG_TERM_VISITS,
+        default=None,
+        metavar="T",
+        help="long-term run: T visits per place with online and static VSGs "
+        f"(flag alone: {LONG_TERM_VISITS}; see vsg_sim.benchmark.long_term)",
     )
     _add_replication_arguments(
         parser.add_argument_group(
@@ -303,7 +324,61 @@ def _run_replicated(args: argparse.Namespace, config: BenchmarkConfig) -> int:
     return 0
 
 
+def long_term_config_from_args(args: argparse.Namespace) -> LongTermConfig:
+    """The :class:`LongTermConfig` of ``--visits`` and the run flags that apply to it."""
+    n = (3,) if args.n == format_n(_default("n_values")) else parse_n(args.n)
+    if len(n) != 1:
+        raise BenchmarkError(f"--visits takes one --n value (changes per visit), got {args.n!r}")
+    unsupported = [
+        flag
+        for flag, given in (
+            ("--planners", args.planners != ",".join(_default("planners"))),
+            ("--policy", args.policy is not None),
+            ("--data-seeds", args.data_seeds is not None),
+            ("--protocol", args.protocol != "default" or args.changes or args.metric),
+        )
+        if given
+    ]
+    if unsupported:
+        raise BenchmarkError(
+            f"--visits runs fixed agents on the default protocol: leave out {unsupported}"
+        )
+    quick = args.quick
+    out = args.out if args.out != _default("out") else Path("runs/long_term")
+    return LongTermConfig(
+        visits=args.visits,
+        n=n[0],
+        data=args.data,
+        split="test" if args.split == _default("split") else args.split,
+        seed=args.seed,
+        max_scenes=QUICK_PLACES if quick and args.max_pairs is None else args.max_pairs,
+        workers=_default("workers") if args.workers is None else args.workers,
+        checkpoint=args.checkpoint,
+        record_scenes=min(args.record_pairs, 1),
+        bootstrap=200 if quick else 1000,
+        draws=200 if quick else 1000,
+        out=out,
+    )
+
+
+def _run_long_term(args: argparse.Namespace) -> int:
+    config = long_term_config_from_args(args)
+    try:
+        doc = run_long_term(config, resume=args.resume, restart=args.restart)
+    except RunInterrupted as exc:
+        print(f"\n{exc}", file=sys.stderr)
+        return exc.exit_code
+    print(doc["markdown"])
+    print(
+        f"{doc['places']} places, {doc['wall_s']:.0f} s, peak RSS {doc['peak_rss_mb']:.0f} MB; "
+        f"results in {config.out}/ ({', '.join(LONG_TERM_FILES)})"
+    )
+    return 0
+
+
 def _run_cli(args: argparse.Namespace) -> int:
+    if args.visits is not None:
+        return _run_long_term(args)
     config = config_from_args(args)
     if args.data_seeds is not None:
         return _run_replicated(args, config)

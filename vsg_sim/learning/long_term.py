@@ -159,15 +159,20 @@ def replay_beliefs(
     return out
 
 
-def pooled_rate(sequences: Sequence[Sequence[VisitInput]]) -> tuple[float, float, float]:
-    """(3,) the pooled per-visit change rate of each variability (the history model's prior
-    mean; computed on the training split)."""
+def pooled_rate(
+    dataset: Dataset, sequences: Iterable[VisitSequence], labels: LabelConfig | None = None
+) -> tuple[float, float, float]:
+    """(3,) the pooled per-visit change rate of each variability over the visits of
+    ``sequences`` (the history model's prior mean; computed on the training split)."""
+    labels = labels or LabelConfig()
     y = np.zeros(3)
     n = np.zeros(3)
     for seq in sequences:
-        for v in seq:
-            y += (v.y & v.mask).sum(axis=0)
-            n += v.mask.sum(axis=0)
+        scene = dataset.scene(seq.scene_id)
+        for prior_id, scan_id in seq.transitions():
+            lab = pair_labels(scene, prior_id, scan_id, labels)
+            y += (lab.y & lab.mask).sum(axis=0)
+            n += lab.mask.sum(axis=0)
     r = y / np.maximum(n, 1)
     return float(r[0]), float(r[1]), float(r[2])
 
