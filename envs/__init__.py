@@ -32,10 +32,13 @@ VECTOR_ENTRY_POINT = "vsg_sim.rl.factory:make_vector_env"
 #: The registered time limit: the default ``max_objects`` (the env truncates itself at
 #: ``max_steps`` too); pass ``max_episode_steps=`` to ``make`` with a larger ``max_objects``.
 MAX_EPISODE_STEPS = 96
+#: The multi-visit env (``visits=`` visits to one place per episode, :mod:`vsg_sim.envs.long_term`).
+LONG_TERM_ID = "VSGLongTerm-v0"
+LONG_TERM_ENTRY_POINT = "vsg_sim.rl.factory:make_long_term_env"
 
 
 def register() -> None:
-    """Register ``VSGChangeDetection-v0`` once (safe to call again)."""
+    """Register ``VSGChangeDetection-v0`` and ``VSGLongTerm-v0`` once (safe to call again)."""
     if ENV_ID not in gymnasium.registry:
         gymnasium.register(
             id=ENV_ID,
@@ -43,8 +46,20 @@ def register() -> None:
             vector_entry_point=VECTOR_ENTRY_POINT,
             max_episode_steps=MAX_EPISODE_STEPS,
         )
+    if LONG_TERM_ID not in gymnasium.registry:
+        # no registered step limit: an episode is ``visits`` single-visit episodes, each of
+        # which truncates itself at its own limit
+        gymnasium.register(id=LONG_TERM_ID, entry_point=LONG_TERM_ENTRY_POINT)
 
 
 register()
 
-__all__ = ["ENTRY_POINT", "ENV_ID", "MAX_EPISODE_STEPS", "VECTOR_ENTRY_POINT", "register"]
+__all__ = [
+    "ENTRY_POINT",
+    "ENV_ID",
+    "LONG_TERM_ENTRY_POINT",
+    "LONG_TERM_ID",
+    "MAX_EPISODE_STEPS",
+    "VECTOR_ENTRY_POINT",
+    "register",
+]

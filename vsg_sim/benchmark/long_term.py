@@ -226,13 +226,17 @@ def run_sequence(context: LongTermContext, job: SequenceJob) -> dict[str, Any]:
                 "beliefs": {b: _rounded(beliefs_of[agent][b]) for b, agent in BELIEF_AGENT.items()},
             }
         )
+        scene = base.dataset.scene(job.scene_id)
+        has_changes = bool(env.true_changes(scene, v.prior_id, v.scan_id)[1].any())
         for agent, (planner, belief) in AGENTS.items():
-            env.reset(
-                seed=seed,
-                options={"scene_id": job.scene_id, "pair": (v.prior_id, v.scan_id), "n": None},
-            )
-            data = base.pair_data(pair)
-            detectable = int((data.counted & env.detectable_changes()).sum())
+            detectable = 0
+            if has_changes:  # the env refuses a pair without a change to find
+                env.reset(
+                    seed=seed,
+                    options={"scene_id": job.scene_id, "pair": (v.prior_id, v.scan_id), "n": None},
+                )
+                data = base.pair_data(pair)
+                detectable = int((data.counted & env.detectable_changes()).sum())
             row: dict[str, Any] = {
                 "visit": v.visit,
                 "agent": agent,

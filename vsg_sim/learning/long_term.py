@@ -182,7 +182,7 @@ def fit_strengths(
 ) -> Strengths:
     """The prior strengths that best predict the validation visits under full observation
     (:func:`vsg_sim.learning.online.fit_strength`, maximum likelihood on a grid)."""
-    cols: dict[str, list[FloatArray]] = {k: [] for k in ("latest", "n", "s", "y", "mask")}
+    cols: dict[str, list[np.ndarray]] = {k: [] for k in ("latest", "n", "s", "y", "mask")}
     for seq in validation:
         record = ObjectRecord()
         for v in seq:

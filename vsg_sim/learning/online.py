@@ -31,6 +31,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -160,3 +161,64 @@ def fit_strength(
         ]
         out.append(float(grid[int(np.argmax(scores))]))
     return out[0], out[1], out[2]
+
+
+#: Prior strengths fitted on the validation split of the default multi-visit set (478 places,
+#: 5 visits, data seed 0, the shipped checkpoint): ``python -m vsg_sim.benchmark --visits 5``
+#: prints them as ``strengths`` in ``long_term.json``; ``tests/learning/test_online.py``
+#: refits them. The env's beliefs use them unless given others.
+DEFAULT_STRENGTHS = Strengths(
+    online=(1.5874, 0.7937, 256.0), history=(1.2599, 0.5, 32.0), base_rate=(0.1953, 0.0873, 0.021)
+)
+
+
+class VisitBelief:
+    """One belief of a long-term robot over the visits of one place (the env's belief).
+
+    ``kind``: ``"online"`` (DeltaVSG on the latest graph, updated by observations),
+    ``"static"`` (DeltaVSG on the graph each object first appeared in) or ``"history"`` (the
+    pooled rate, updated by observations). ``predict(scan) -> (ids, (N, 3))`` is the model
+    (unused by ``history``).
+    """
+
+    def __init__(
+        self,
+        kind: str,
+        predict: Any,
+        strengths: Strengths = DEFAULT_STRENGTHS,
+    ) -> None:
+        if kind not in BELIEFS:
+            raise ValueError(f"belief must be one of {BELIEFS}, got {kind!r}")
+        if kind != "history" and not callable(predict):
+            raise ValueError(f"the {kind!r} belief needs a model: predict(scan) -> (ids, probs)")
+        self.kind = kind
+        self.predict = predict
+        self.strengths = strengths
+        self.record = ObjectRecord()
+        self._first: dict[int, FloatArray] = {}
+
+    def start(self) -> None:
+        """A new place: forget every object."""
+        self.record = ObjectRecord()
+        self._first = {}
+
+    def probabilities(self, scan: Any) -> tuple[IntArray, FloatArray]:
+        """(ids, (N, 3)) the belief for the objects of ``scan`` (the map of this visit)."""
+        ids = np.asarray(scan.objects.instance_ids, dtype=np.int64)
+        if self.kind == "history":
+            return ids, history_belief(self.record, ids, self.strengths)
+        pid, p = self.predict(scan)
+        p = np.asarray(p, dtype=np.float64)[np.searchsorted(pid, ids)]
+        for i, row in zip(ids.tolist(), p, strict=True):
+            self._first.setdefault(i, row)
+        if self.kind == "static":
+            return ids, np.array([self._first[i] for i in ids.tolist()]).reshape(-1, 3)
+        return ids, online_belief(p, self.record, ids, self.strengths)
+
+    def observe(self, ids: IntArray, y: BoolArray, mask: BoolArray, day: float) -> None:
+        """What the robot sensed at a visit: objects ``ids`` (K,), labels and masks (K, 3)."""
+        self.record.record(np.asarray(ids, dtype=np.int64), y, mask, day)
+
+    def since_observed(self, ids: IntArray, day: float) -> FloatArray:
+        """(N,) days since each object was last observed (``inf``: never)."""
+        return self.record.since_observed(np.asarray(ids, dtype=np.int64), day)

@@ -135,10 +135,33 @@ def make_env(
     return VSGChangeDetectionEnv(variability=variability_source(variability), **kwargs)
 
 
+def make_long_term_env(
+    belief: str = "online",
+    checkpoint: str | Path = DEFAULT,
+    strengths: Any = None,
+    **kwargs: Any,
+) -> Any:
+    """The entry point of ``gymnasium.make("VSGLongTerm-v0", visits=5, belief="online")``:
+    :class:`vsg_sim.envs.long_term.VSGLongTermEnv` with the belief built here.
+
+    ``belief``: ``"online"`` (DeltaVSG of ``checkpoint`` on the latest graph, updated by what
+    the robot sensed), ``"static"`` (DeltaVSG on the graph each object first appeared in) or
+    ``"history"`` (the observed frequencies only); ``strengths``: the prior strengths
+    (default :data:`vsg_sim.learning.online.DEFAULT_STRENGTHS`, fitted on validation). Other
+    keywords go to the env (``visits``, ``dataset``, ``n``, ``split``, the single-visit env's
+    options)."""
+    from vsg_sim.envs.long_term import VSGLongTermEnv
+    from vsg_sim.learning.online import DEFAULT_STRENGTHS, VisitBelief
+
+    predict = None if belief == "history" else PredictedVariability(checkpoint)
+    return VSGLongTermEnv(VisitBelief(belief, predict, strengths or DEFAULT_STRENGTHS), **kwargs)
+
+
 __all__ = [
     "DEFAULT",
     "PredictedVariability",
     "make_env",
+    "make_long_term_env",
     "make_vector_env",
     "precompute_variability",
     "variability_source",
