@@ -7,11 +7,12 @@ and it must find ``n`` of the changes made since (fewer where fewer are detectab
 detectable: no episode that visit). Each agent lives through the whole sequence on its own:
 
 * ``coverage``: full coverage, the same every visit;
-* ``vsg_static``: VSG-Planner on DeltaVSG's prediction from the graph each object first
-  appeared in (the reference for most): a VSG computed once;
-* ``vsg_online``: VSG-Planner on the online VSG (:mod:`vsg_sim.learning.online`): DeltaVSG on
+* ``static``: VSG-Planner (``--planners``: another planner that reads the model's
+  probabilities) on DeltaVSG's prediction from the graph each object first appeared in (the
+  reference for most): a VSG computed once;
+* ``online``: the same planner on the online VSG (:mod:`vsg_sim.learning.online`): DeltaVSG on
   the latest graph, updated by what this agent's robot sensed at its earlier visits;
-* ``history``: VSG-Planner on the history-only frequency model, updated the same way;
+* ``history``: the same planner on the history-only frequency model, updated the same way;
 * ``oracle``: the clairvoyant planner (reads the true changes; the floor).
 
 All agents of one visit start from the same pose. Per visit the run reports each agent's mean
@@ -47,8 +48,10 @@ from vsg_sim.benchmark.episodes import (
     load_inputs,
     trial_episode,
 )
+from vsg_sim.benchmark.long_term_report import AGENTS, BELIEF_AGENTS
 from vsg_sim.data.fileio import atomic_write_bytes, atomic_write_json, atomic_write_text
 from vsg_sim.data.visits import VisitSequence, read_visit_times, visit_sequences
+from vsg_sim.envs.episodes import EpisodeError
 from vsg_sim.learning.long_term import (
     VisitInput,
     beliefs_before,
@@ -72,16 +75,8 @@ from vsg_sim.runtime.journal import file_digest
 
 FloatArray = NDArray[np.float64]
 
-#: agent -> (registry planner, belief it plans on or None), in table order.
-AGENTS: dict[str, tuple[str, str | None]] = {
-    "coverage": ("coverage", None),
-    "vsg_static": ("vsg", "static"),
-    "vsg_online": ("vsg", "online"),
-    "history": ("vsg", "history"),
-    "oracle": ("oracle", None),
-}
-#: The belief each VSG-Planner agent's prediction table row comes from.
-BELIEF_AGENT = {"static": "vsg_static", "online": "vsg_online", "history": "history"}
+#: The planner of an agent without a belief (the belief agents use the run's planner).
+FIXED_PLANNERS = {"coverage": "coverage", "oracle": "oracle"}
 OUTPUT_FILES = ("long_term.json", "long_term.md", "long_term.png", "long_term.rrd")
 DEFAULT_VISITS = 5
 
@@ -101,6 +96,8 @@ class LongTermConfig:
         max_scenes: only the first places of the split (``None``: all).
         workers: parallel processes.
         checkpoint: DeltaVSG checkpoint (``None``: the shipped model).
+        planner: the registry planner of the belief agents (it must read only the model's
+            probabilities; default ``vsg``, VSG-Planner).
         record_scenes: places written to the recording.
         bootstrap: replicates of every interval.
         draws: outcome draws of the expected AUROCs.
@@ -116,6 +113,7 @@ class LongTermConfig:
     max_scenes: int | None = None
     workers: int = 1
     checkpoint: Path | None = None
+    planner: str = "vsg"
     record_scenes: int = 1
     bootstrap: int = 1000
     draws: int = 1000
@@ -132,6 +130,17 @@ class LongTermConfig:
             raise BenchmarkError(f"--split must be validation or test, got {self.split!r}")
         if self.max_scenes is not None and self.max_scenes < 2:
             raise BenchmarkError(f"--max-pairs must be >= 2 places, got {self.max_scenes!r}")
+        from vsg_sim.planners import Need, planner_class
+
+        try:
+            needs = planner_class(self.planner).needs
+        except Exception as exc:
+            raise BenchmarkError(f"--planners: {exc}") from None
+        if set(needs) != {Need.MODEL_PROBABILITIES}:
+            raise BenchmarkError(
+                f"--planners {self.planner!r}: the belief agents need a planner that reads only "
+                "the model's probabilities (e.g. vsg, expected_distance, adaptive)"
+            )
         for name in ("bootstrap", "draws"):
             if getattr(self, name) < 10:
                 raise BenchmarkError(f"{name} must be >= 10, got {getattr(self, name)!r}")
@@ -141,7 +150,7 @@ class LongTermConfig:
         return BenchmarkConfig(
             data=self.data,
             split=self.split,  # type: ignore[arg-type]
-            planners=tuple(dict.fromkeys(p for p, _ in AGENTS.values())),
+            planners=tuple(dict.fromkeys([*FIXED_PLANNERS.values(), self.planner])),
             n_values=(self.n,),
             seed=self.seed,
             workers=self.workers,
@@ -170,6 +179,7 @@ class LongTermSpec:
     strengths: Strengths
     n: int
     split: str
+    planner: str
 
 
 @dataclass
@@ -206,6 +216,7 @@ def run_sequence(context: LongTermContext, job: SequenceJob) -> dict[str, Any]:
     seq = VisitSequence(job.scene_id, context.spec.split, job.scan_ids, job.days)  # type: ignore[arg-type]
     inputs = visit_inputs(base.dataset, [seq], base.predicted, base.truth)[0]
     records = {agent: ObjectRecord() for agent in AGENTS}
+    planners = {a: FIXED_PLANNERS.get(a, context.spec.planner) for a in AGENTS}
     visits: list[dict[str, Any]] = []
     episodes: list[dict[str, Any]] = []
     for v in inputs:
@@ -223,27 +234,36 @@ def run_sequence(context: LongTermContext, job: SequenceJob) -> dict[str, Any]:
                 "y": v.y.astype(int).tolist(),
                 "mask": v.mask.astype(int).tolist(),
                 "p_true": None if v.p_true is None else _rounded(v.p_true),
-                "beliefs": {b: _rounded(beliefs_of[agent][b]) for b, agent in BELIEF_AGENT.items()},
+                "beliefs": {b: _rounded(beliefs_of[b][b]) for b in BELIEF_AGENTS},
             }
         )
         scene = base.dataset.scene(job.scene_id)
         has_changes = bool(env.true_changes(scene, v.prior_id, v.scan_id)[1].any())
-        for agent, (planner, belief) in AGENTS.items():
+        for agent in AGENTS:
+            planner = planners[agent]
+            belief = agent if agent in BELIEF_AGENTS else None
             detectable = 0
+            unusable = None
             if has_changes:  # the env refuses a pair without a change to find
-                env.reset(
-                    seed=seed,
-                    options={"scene_id": job.scene_id, "pair": (v.prior_id, v.scan_id), "n": None},
-                )
-                data = base.pair_data(pair)
-                detectable = int((data.counted & env.detectable_changes()).sum())
+                try:
+                    env.reset(
+                        seed=seed,
+                        options={"scene_id": job.scene_id, "pair": (v.prior_id, v.scan_id),
+                                 "n": None},
+                    )  # fmt: skip
+                except EpisodeError as exc:  # e.g. no free cell for the base in this visit
+                    unusable = str(exc)
+                else:
+                    data = base.pair_data(pair)
+                    detectable = int((data.counted & env.detectable_changes()).sum())
             row: dict[str, Any] = {
                 "visit": v.visit,
                 "agent": agent,
                 "n": min(n, detectable),
                 "detectable": detectable,
+                "unusable": unusable,
             }
-            if row["n"] == 0:  # nothing to find: no episode, nothing observed
+            if row["n"] == 0:  # nothing to find (or no room for the base): no episode
                 episodes.append({**row, "success": False, "distance": None, "sensed": 0})
                 continue
             scores = beliefs_of[agent][belief] if belief is not None else None
@@ -361,7 +381,7 @@ def run_long_term(
     bench = config.benchmark_config()
     rates = class_change_rates(loaded.dataset, default_taxonomy().num_classes, LabelConfig())
     spec = LongTermSpec(WorkerSpec(bench, root, rates, None, loaded), strengths, config.n,
-                        config.split)  # fmt: skip
+                        config.split, config.planner)  # fmt: skip
     options = {k: v for k, v in asdict(config).items() if k not in ("out", "workers")}
     options["data"] = root
     options["data_index_sha256"] = file_digest(f"{root}/3RScan.json")

@@ -28,12 +28,16 @@ from vsg_sim.learning.expected import (
 )
 from vsg_sim.stats import ClusterBootstrap, difference_interval, mean_difference, mean_of
 
+#: The agents of a long-term run, in table order (:mod:`vsg_sim.benchmark.long_term`), and
+#: those that plan on a belief (each named after its belief).
+AGENTS = ("coverage", "static", "online", "history", "oracle")
+BELIEF_AGENTS = ("static", "online", "history")
 #: Distance differences reported per visit (a - b).
 DISTANCE_DIFFERENCES = (
-    ("vsg_online", "vsg_static"),
-    ("vsg_online", "history"),
-    ("vsg_online", "coverage"),
-    ("vsg_static", "coverage"),
+    ("online", "static"),
+    ("online", "history"),
+    ("online", "coverage"),
+    ("static", "coverage"),
 )
 #: Prediction differences reported per visit (a - b).
 BELIEF_DIFFERENCES = (("online", "static"), ("online", "history"))
@@ -50,8 +54,6 @@ def distance_tables(
     results: Sequence[dict[str, Any]], scene_ids: Sequence[str], seed: int, replicates: int
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Per visit: agent -> mean distance with interval, and the differences."""
-    from vsg_sim.benchmark.long_term import AGENTS
-
     boot = ClusterBootstrap(
         list(scene_ids), np.random.default_rng(seed), replicates, unit="scene",
         observation="place",
@@ -147,6 +149,7 @@ def summarise_long_term(
     doc: dict[str, Any] = {
         "visits": config.visits,
         "n": config.n,
+        "planner": config.planner,
         "split": config.split,
         "distance": distances,
         "distance_interval": distance_interval,
@@ -160,8 +163,6 @@ def summarise_long_term(
 
 def _sensed(results: Sequence[dict[str, Any]]) -> dict[str, float]:
     """Agent -> mean objects sensed per visit with an episode."""
-    from vsg_sim.benchmark.long_term import AGENTS
-
     out = {}
     for agent in AGENTS:
         xs = [e["sensed"] for r in results for e in r["episodes"]
@@ -180,13 +181,12 @@ def _fmt(iv: dict[str, float], signed: bool = False) -> str:
 
 def long_term_markdown(doc: dict[str, Any]) -> str:
     """The two tables: distance to n by visit, prediction quality by visit."""
-    from vsg_sim.benchmark.long_term import AGENTS
-
     lines = [
         f"### Long-term operation: {doc['visits']} visits per place, n = {doc['n']} "
         f"({doc['split']} split)",
         "",
-        "Mean distance to n (m) per visit [95% percentile interval, bootstrap over places]; "
+        f"Mean distance to n (m) per visit; static, online and history: planner "
+        f"`{doc['planner']}` on that belief [95% percentile interval, bootstrap over places]; "
         "differences paired on the same places, * the interval excludes zero.",
         "",
         "| visit | " + " | ".join(AGENTS) + " | online - static | online - coverage |",
@@ -196,8 +196,8 @@ def long_term_markdown(doc: dict[str, Any]) -> str:
         cells = [_fmt(row[a]) for a in AGENTS]
         d = row["differences"]
         cells += [
-            _fmt(d["vsg_online - vsg_static"], True),
-            _fmt(d["vsg_online - coverage"], True),
+            _fmt(d["online - static"], True),
+            _fmt(d["online - coverage"], True),
         ]
         lines.append(f"| {t} | " + " | ".join(cells) + " |")
     if doc["prediction"]:
@@ -237,8 +237,6 @@ def plot_long_term(doc: dict[str, Any]) -> bytes:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from vsg_sim.benchmark.long_term import AGENTS
-
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     visits = [int(t) for t in doc["distance"]]
     for agent in AGENTS:
@@ -276,7 +274,6 @@ def write_long_term_recording(
     """The recorded places: one recording episode per visit (episode ``100 k + t`` of place
     ``k``; the timeline steps through the visits), boxes coloured by the online belief, the
     visit's true changes, every agent's path and distances to each change."""
-    from vsg_sim.benchmark.long_term import AGENTS
     from vsg_sim.data.taxonomy import default_taxonomy
     from vsg_sim.planners import combine_change_probabilities
     from vsg_sim.recording.writer import EpisodeRecord, write_recording

@@ -332,7 +332,6 @@ def long_term_config_from_args(args: argparse.Namespace) -> LongTermConfig:
     unsupported = [
         flag
         for flag, given in (
-            ("--planners", args.planners != ",".join(_default("planners"))),
             ("--policy", args.policy is not None),
             ("--data-seeds", args.data_seeds is not None),
             ("--protocol", args.protocol != "default" or args.changes or args.metric),
@@ -343,6 +342,8 @@ def long_term_config_from_args(args: argparse.Namespace) -> LongTermConfig:
         raise BenchmarkError(
             f"--visits runs fixed agents on the default protocol: leave out {unsupported}"
         )
+    planners = [p.strip() for p in args.planners.split(",") if p.strip()]
+    planner = "vsg" if args.planners == ",".join(_default("planners")) else ",".join(planners)
     quick = args.quick
     out = args.out if args.out != _default("out") else Path("runs/long_term")
     return LongTermConfig(
@@ -354,6 +355,7 @@ def long_term_config_from_args(args: argparse.Namespace) -> LongTermConfig:
         max_scenes=QUICK_PLACES if quick and args.max_pairs is None else args.max_pairs,
         workers=_default("workers") if args.workers is None else args.workers,
         checkpoint=args.checkpoint,
+        planner=planner,
         record_scenes=min(args.record_pairs, 1),
         bootstrap=200 if quick else 1000,
         draws=200 if quick else 1000,

@@ -168,7 +168,9 @@ def fit_strength(
 #: prints them as ``strengths`` in ``long_term.json``; ``tests/learning/test_online.py``
 #: refits them. The env's beliefs use them unless given others.
 DEFAULT_STRENGTHS = Strengths(
-    online=(1.5874, 0.7937, 256.0), history=(1.2599, 0.5, 32.0), base_rate=(0.1953, 0.0873, 0.021)
+    online=(1.5874, 0.7937, 256.0),
+    history=(1.2599, 0.5, 20.1587),
+    base_rate=(0.2028, 0.0978, 0.0221),
 )
 
 
