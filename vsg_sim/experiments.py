@@ -2,7 +2,7 @@
 
 import sys
 
-from vsg_sim.cli.experiments import main
+from vsg_sim.cli.main import main as _vsg_sim
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(_vsg_sim(["experiments", *sys.argv[1:]]))  # checks --out before importing torch

@@ -332,7 +332,7 @@ def _run_cli(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return run_command(_run_cli, build_parser().parse_args(argv))
+    return run_command(_run_cli, build_parser().parse_args(argv), out="out")
 
 
 if __name__ == "__main__":

@@ -2,7 +2,10 @@
 flags whose defaults are read from the fields of a config dataclass (one source of defaults).
 
 Expected errors (bad files, unknown names, unwritable folders ...) print ``error: ...`` on
-stderr, without a traceback; set ``VSG_SIM_DEBUG=1`` to see the traceback instead. A reader
+stderr, without a traceback; set ``VSG_SIM_DEBUG=1`` to see the traceback instead. A command
+that writes an output names it (``run_command(..., out="out")``): it is checked and locked
+before any work (one run per output). The project's output warnings (a stale lock taken over,
+a cache moved to a temporary folder) print as one ``warning: ...`` line. A reader
 that closes the pipe early (``vsg-sim data stats | head``) ends the command quietly with
 status 141, as for tools stopped by SIGPIPE.
 """
@@ -10,15 +13,21 @@ status 141, as for tools stopped by SIGPIPE.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import os
 import select
 import sys
+import warnings
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, TextIO
 
-from vsg_sim.data.fileio import OutputError
+from vsg_sim.data.fileio import OutputError, OutputWarning
 from vsg_sim.data.taxonomy import TaxonomyError
+
+if TYPE_CHECKING:
+    from vsg_sim.runtime.out_lock import OutputKind
 
 #: Exceptions a command reports as a one-line error (all project errors derive from these).
 EXPECTED_ERRORS: tuple[type[BaseException], ...] = (
@@ -32,10 +41,29 @@ EXPECTED_ERRORS: tuple[type[BaseException], ...] = (
 BROKEN_PIPE_STATUS = 141
 
 
-def run_command(command: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
-    """``command(args)``, with expected errors printed as one line and exit status 2."""
+def run_command(
+    command: Callable[[argparse.Namespace], int],
+    args: argparse.Namespace,
+    out: str | None = None,
+    kind: OutputKind = "folder",
+) -> int:
+    """``command(args)``, with expected errors printed as one line and exit status 2.
+
+    Args:
+        out: the attribute of ``args`` naming the command's output (``"out"`` for ``--out``):
+            checked and held (:func:`~vsg_sim.runtime.out_lock.hold_output`) before the command
+            does any work, so a bad path or a live run on it is refused at once; ``None`` in
+            the attribute (an optional output) is not held.
+        kind: what the output is (``"folder"``, ``"file"``, ``"tree"``).
+    """
+    from vsg_sim.runtime.out_lock import hold_output
+
     try:
-        status = int(command(args))
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            target = getattr(args, out) if out is not None else None
+            with hold_output(target, kind) if target is not None else contextlib.nullcontext():
+                status = int(command(args))
         sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's final flush
         return status
     except BrokenPipeError:
@@ -49,6 +77,49 @@ def run_command(command: Callable[[argparse.Namespace], int], args: argparse.Nam
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"error: {message}", file=sys.stderr)
         return 2
+
+
+def precheck_output(argv: Sequence[str], kind: OutputKind = "folder") -> int | None:
+    """Exit status 2 (after one ``error:`` line) if ``argv``'s ``--out`` cannot be written,
+    else ``None``; for commands whose modules take seconds to import (torch), checked before
+    importing them so that a bad ``--out`` fails within a second. The command checks it again
+    (and holds it) through :func:`run_command`."""
+    from vsg_sim.runtime.out_lock import check_output_path
+
+    out = next(
+        (
+            a.split("=", 1)[1] if "=" in a else (argv[i + 1] if i + 1 < len(argv) else None)
+            for i, a in enumerate(argv)
+            if a == "--out" or a.startswith("--out=")
+        ),
+        None,
+    )
+    if out is None or any(a in ("-h", "--help") for a in argv):
+        return None
+    try:
+        check_output_path(Path(out), kind)
+    except OutputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return None
+
+
+def _show_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: TextIO | None = None,
+    line: str | None = None,
+) -> None:
+    """The project's output warnings as one ``warning: ...`` line; others as Python prints."""
+    if issubclass(category, OutputWarning):
+        print(f"warning: {message}", file=sys.stderr, flush=True)
+    else:
+        _PYTHON_SHOW_WARNING(message, category, filename, lineno, file, line)
+
+
+_PYTHON_SHOW_WARNING = warnings.showwarning
 
 
 def _stdout_reader_gone() -> bool:

@@ -225,7 +225,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    return run_command(args.func, args)
+    # generate writes a data set folder whole at the end: held beside it (.NAME.lock)
+    return run_command(args.func, args, out="out" if hasattr(args, "out") else None, kind="tree")
 
 
 if __name__ == "__main__":

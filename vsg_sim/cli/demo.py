@@ -23,7 +23,7 @@ from vsg_sim.benchmark import (
     format_benchmark_summary,
     run_benchmark,
 )
-from vsg_sim.cli.common import EXPECTED_ERRORS
+from vsg_sim.cli.common import run_command
 from vsg_sim.data.reader import load_dataset
 from vsg_sim.data.statistics import dataset_statistics, format_statistics
 from vsg_sim.runtime import RunInterrupted
@@ -37,10 +37,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--quick", action="store_true", help="a smoke-sized benchmark")
     parser.add_argument("--out", type=Path, default=DEMO_OUT, help="output folder (runs/demo)")
-    args = parser.parse_args(argv)
+    return run_command(_demo, parser.parse_args(argv), out="out")
+
+
+def _demo(args: argparse.Namespace) -> int:
     from vsg_sim.learning.prediction import DEFAULT_CHECKPOINT
     from vsg_sim.synth import default_dataset_root
 
+    config = BenchmarkConfig(workers=2, out=args.out)
     try:
         t0 = time.perf_counter()
         root = default_dataset_root()
@@ -50,7 +54,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"data set: {root}  (ready in {t1 - t0:.1f} s, loaded in {t2 - t1:.1f} s)")
         print(format_statistics(dataset_statistics(dataset)))
         del dataset
-        config = BenchmarkConfig(workers=2, out=args.out)
         if not DEFAULT_CHECKPOINT.exists():
             print(
                 f"\nno shipped model at {DEFAULT_CHECKPOINT}: running the planners that need none"
@@ -82,9 +85,6 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return exc.exit_code
-    except EXPECTED_ERRORS as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
     print(format_benchmark_summary(doc["summary"], config))
     print(
         f"\nresults in {config.out}/: summary.md, distance_to_n.png, benchmark.rrd, results.json,"

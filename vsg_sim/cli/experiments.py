@@ -57,7 +57,6 @@ from vsg_sim.cli.experiments_args import (
     study_plan_from_args,
     without_real_root,
 )
-from vsg_sim.data.fileio import check_writable_dir
 from vsg_sim.learning.embedding import EDGE_RELATIONS
 from vsg_sim.learning.experiments import (
     QUICK_EPOCHS,
@@ -264,7 +263,7 @@ def run_study(args: argparse.Namespace) -> int:
         if args.strengths is not None
         else (QUICK_STRENGTHS if args.quick else STRENGTHS)
     )
-    out = check_writable_dir(args.out)
+    out = args.out  # checked and held by run_command
     torch.set_num_threads(args.threads)
     t0 = time.perf_counter()
     taxonomy = default_taxonomy()
@@ -304,7 +303,7 @@ def run_replicated(args: argparse.Namespace) -> int:
     data_seeds = parse_seeds(args.data_seeds, "--data-seeds")
     plan = plan_from_args(args)
     executor = make_executor(executor_config_from_args(args))
-    out = check_writable_dir(args.out)
+    out = args.out  # checked and held by run_command
     torch.set_num_threads(args.threads)
     t0 = time.perf_counter()
 
@@ -349,7 +348,7 @@ def run_real(args: argparse.Namespace) -> int:
             f"--table real runs locally; --executor {args.executor} is for Tables I-IV"
         )
     plan = real_plan_from_args(args)
-    out = check_writable_dir(args.out)
+    out = args.out  # checked and held by run_command
     torch.set_num_threads(args.threads)
     t0 = time.perf_counter()
     argv = without_real_root(args.argv)
@@ -383,7 +382,7 @@ def run(args: argparse.Namespace) -> int:
 
     plan = plan_from_args(args)
     executor = make_executor(executor_config_from_args(args))
-    out = check_writable_dir(args.out)
+    out = args.out  # checked and held by run_command
     torch.set_num_threads(args.threads)
     seed_everything(plan.seeds[0])
     t0 = time.perf_counter()
@@ -424,7 +423,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
     args.argv = argv
-    return run_command(run, args)
+    return run_command(run, args, out="out")
 
 
 if __name__ == "__main__":

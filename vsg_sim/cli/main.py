@@ -16,6 +16,10 @@ from __future__ import annotations
 import importlib
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from vsg_sim.runtime.out_lock import OutputKind
 
 #: command -> (module with ``main(argv)``, one-line summary).
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -29,6 +33,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "rl": ("vsg_sim.cli.rl", "train / evaluate the MaskablePPO baseline on the env"),
     "demo": ("vsg_sim.cli.demo", "the main job on the embedded default (make demo)"),
 }
+
+
+#: Commands whose modules import torch (seconds): their ``--out`` is checked first, by kind.
+EARLY_OUTPUT_CHECK: dict[str, OutputKind] = {"train": "file", "experiments": "folder"}
 
 
 def usage() -> str:
@@ -58,6 +66,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {suggest(command, list(COMMANDS), 'command')}", file=sys.stderr)
         print(usage(), file=sys.stderr)
         return 2
+    if command in EARLY_OUTPUT_CHECK:
+        from vsg_sim.cli.common import precheck_output
+
+        status = precheck_output(args[1:], EARLY_OUTPUT_CHECK[command])
+        if status is not None:
+            return status
     module = importlib.import_module(COMMANDS[command][0])
     return int(module.main(args[1:]))
 

@@ -129,7 +129,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     args = build_parser().parse_args(argv)
     try:
-        return run_command(review, args)
+        return run_command(review, args, out="png", kind="file")
     except (RecordingError, ViewerError) as exc:  # RecordingError is a ValueError: handled there
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from vsg_sim.cli.common import add_field_flags, field_values, run_command
-from vsg_sim.data.fileio import atomic_write_text, check_writable_dir
+from vsg_sim.data.fileio import atomic_write_text
 from vsg_sim.planners import available_planners
 
 if TYPE_CHECKING:
@@ -238,7 +238,6 @@ def eval_config_from_args(args: argparse.Namespace) -> EvalConfig:
 def _train(args: argparse.Namespace) -> int:
     from vsg_sim.rl.training import train_ppo
 
-    check_writable_dir(args.out)
     config = ppo_config_from_args(args)
     result = train_ppo(config, args.out, progress=not args.no_progress)
     print(
@@ -252,8 +251,6 @@ def _train(args: argparse.Namespace) -> int:
 def _evaluate(args: argparse.Namespace) -> int:
     from vsg_sim.rl.evaluation import evaluate_policies, format_policy_comparison
 
-    if args.out is not None:
-        check_writable_dir(args.out)
     config = eval_config_from_args(args)
     result = evaluate_policies(config, progress=not args.no_progress)
     table = format_policy_comparison(result)
@@ -274,7 +271,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     command = {"train": _train, "evaluate": _evaluate, "seeds": _seeds}[args.command]
     try:
-        return run_command(command, args)
+        return run_command(command, args, out="out")
     except RLDependencyError as exc:  # an ImportError: not among the common expected errors
         print(f"error: {exc}", file=sys.stderr)
         return 2

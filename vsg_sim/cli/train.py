@@ -279,7 +279,7 @@ def run(args: argparse.Namespace) -> int:
 
     torch.set_num_threads(args.threads)
     config = config_from_args(args)
-    out = args.out or Path("runs") / f"{config.model}-s{config.seed}.pt"
+    out = args.out
     taxonomy = default_taxonomy()
     t0 = time.perf_counter()
     root = data_root(args)
@@ -342,7 +342,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
     args.argv = argv
-    return run_command(run, args)
+    if args.out is None:  # the default path, known before any work so that it can be held
+        args.out = Path("runs") / f"{args.model}-s{args.seed}.pt"
+    return run_command(run, args, out="out", kind="file")
 
 
 if __name__ == "__main__":

@@ -23,6 +23,11 @@ class OutputError(OSError):
     """An output path cannot be written (not writable, exists, ...)."""
 
 
+class OutputWarning(UserWarning):
+    """An output or cache path was replaced: a stale lock taken over, a cache moved to a
+    temporary folder (the command lines print it as one ``warning: ...`` line)."""
+
+
 class InputError(ValueError):
     """An input file cannot be read (missing, not a regular file, unreadable, too large)."""
 
@@ -30,12 +35,12 @@ class InputError(ValueError):
 def check_writable_dir(path: Path) -> Path:
     """Create ``path`` if needed and check it is a writable folder; raise :class:`OutputError`."""
     path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"{path}: exists and is not a folder")
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputError(f"{path}: cannot create output folder ({exc.strerror})") from exc
-    if not path.is_dir():
-        raise OutputError(f"{path}: exists and is not a folder")
     if not os.access(path, os.W_OK | os.X_OK):
         raise OutputError(f"{path}: output folder is not writable")
     return path

@@ -6,13 +6,15 @@ through a :class:`RunFolder`. Layout of ``out/`` (``JOB`` is the job's name, e.g
 
     results.json ... journal.jsonl the job's outputs and the journal of the run that made them
     manifest.json                 the committed set: run id, config hash, every file's sha256
+    .vsg_sim.lock                 while a run is live: its pid, host, start (:mod:`.out_lock`)
     .JOB-run/                     only while a run is live or after one was interrupted
-        lock                      flock'ed by the live run (the kernel frees it when it dies)
         journal.jsonl             the live journal (:mod:`~vsg_sim.runtime.journal`)
         staging/                  the next set, written here first
 
-A run holds the lock for its whole life, so two runs never share a folder. Outputs are written
-into ``staging/``; its ``manifest.json``, written last, is the commit point. Committing then
+A run holds the folder's lock (:func:`~vsg_sim.runtime.out_lock.hold_output`, shared with
+every command that writes an ``--out``) for its whole life, so two runs never share a folder.
+Outputs are written into ``staging/``; its ``manifest.json``, written last, is the commit
+point. Committing then
 removes ``out/manifest.json`` (the folder reads as "being replaced"), renames every staged file
 into ``out/``, removes files of the old set that the new one lacks and renames the manifest
 in; each step is a rename on one file system, and a run that dies half-way is rolled forward
@@ -24,18 +26,19 @@ a folder holds one complete set.
 
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import json
 import os
 import shutil
 from collections.abc import Sequence
+from contextlib import AbstractContextManager
 from pathlib import Path
 from types import TracebackType
 from typing import Any
 
 from vsg_sim.data.fileio import OutputError, atomic_write_json, fsync_dir
 from vsg_sim.runtime.journal import JournalState, read_journal
+from vsg_sim.runtime.out_lock import hold_output
 
 MANIFEST = "manifest.json"
 JOURNAL = "journal.jsonl"
@@ -57,6 +60,8 @@ def journal_name(job: str = DEFAULT_JOB) -> str:
 
 
 _REPLACES = "replaces.json"
+#: (folder, job) of the runs live in this process (a job entered twice is refused).
+_LIVE_JOBS: set[tuple[str, str]] = set()
 
 
 def run_dir_name(job: str) -> str:
@@ -142,25 +147,24 @@ class RunFolder:
         self.run_dir = self.out / run_dir_name(job)
         self.live_journal = self.run_dir / self.journal
         self.staging = self.run_dir / "staging"
-        self._lock_fd = -1
+        self._hold: AbstractContextManager[Path] | None = None
+        self._key = ("", job)
 
     def __enter__(self) -> RunFolder:
+        key = (os.path.realpath(self.out), self.job)
+        if key in _LIVE_JOBS:  # the folder lock is re-entrant within a process: not a job
+            raise OutputError(
+                f"{self.out}: another {self.job} run (pid {os.getpid()}) is writing to this folder"
+            )
+        hold = hold_output(self.out, "folder")
+        hold.__enter__()  # refuses a folder that another live process holds
         try:
             self.run_dir.mkdir(exist_ok=True)
-            fd = os.open(self.run_dir / "lock", os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as exc:
+            hold.__exit__(None, None, None)
             raise OutputError(f"{self.run_dir}: cannot create ({exc.strerror})") from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
-            os.close(fd)
-            raise OutputError(
-                f"{self.out}: another {self.job} run (pid {holder}) is writing to this folder"
-            ) from None
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
-        self._lock_fd = fd
+        self._hold, self._key = hold, key
+        _LIVE_JOBS.add(key)
         try:
             self._recover()
         except BaseException:
@@ -176,7 +180,7 @@ class RunFolder:
     ) -> None:
         if not self.live_journal.exists():  # nothing to resume: leave no trace
             shutil.rmtree(self.staging, ignore_errors=True)
-            (self.run_dir / "lock").unlink(missing_ok=True)
+            (self.run_dir / "lock").unlink(missing_ok=True)  # a lock of older versions
             try:
                 self.run_dir.rmdir()
             except OSError:
@@ -184,9 +188,10 @@ class RunFolder:
         self._unlock()
 
     def _unlock(self) -> None:
-        if self._lock_fd >= 0:
-            os.close(self._lock_fd)  # releases the flock
-            self._lock_fd = -1
+        if self._hold is not None:
+            _LIVE_JOBS.discard(self._key)
+            hold, self._hold = self._hold, None
+            hold.__exit__(None, None, None)
 
     def _recover(self) -> None:
         """Roll a dead run's commit forward, or drop its half-written staging; drop strays."""
