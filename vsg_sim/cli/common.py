@@ -80,11 +80,16 @@ def run_command(
 
 
 def precheck_output(argv: Sequence[str], kind: OutputKind = "folder") -> int | None:
-    """Exit status 2 (after one ``error:`` line) if ``argv``'s ``--out`` cannot be written,
-    else ``None``; for commands whose modules take seconds to import (torch), checked before
+    """Exit status 2 (after one ``error:`` line) if ``argv``'s ``--out`` cannot be written or
+    a live run holds it, else ``None``; for commands whose modules take seconds to import (torch), checked before
     importing them so that a bad ``--out`` fails within a second. The command checks it again
     (and holds it) through :func:`run_command`."""
-    from vsg_sim.runtime.out_lock import check_output_path
+    from vsg_sim.runtime.out_lock import (
+        OutputBusyError,
+        busy_message,
+        check_output_path,
+        live_holder,
+    )
 
     out = next(
         (
@@ -98,6 +103,9 @@ def precheck_output(argv: Sequence[str], kind: OutputKind = "folder") -> int | N
         return None
     try:
         check_output_path(Path(out), kind)
+        holder = live_holder(Path(out), kind)
+        if holder is not None:
+            raise OutputBusyError(busy_message(Path(out), holder), holder)
     except OutputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -35,11 +35,13 @@ class InputError(ValueError):
 def check_writable_dir(path: Path) -> Path:
     """Create ``path`` if needed and check it is a writable folder; raise :class:`OutputError`."""
     path = Path(path)
-    if path.exists() and not path.is_dir():
-        raise OutputError(f"{path}: exists and is not a folder")
     try:
+        if path.exists() and not path.is_dir():
+            raise OutputError(f"{path}: exists and is not a folder")
         path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
+    except OutputError:
+        raise
+    except OSError as exc:  # a file on the way, no permission, a name too long ...
         raise OutputError(f"{path}: cannot create output folder ({exc.strerror})") from exc
     if not os.access(path, os.W_OK | os.X_OK):
         raise OutputError(f"{path}: output folder is not writable")

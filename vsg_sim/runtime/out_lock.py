@@ -48,8 +48,10 @@ __all__ = [
     "LOCK_FILE",
     "LockHolder",
     "OutputBusyError",
+    "busy_message",
     "check_output_path",
     "hold_output",
+    "live_holder",
     "lock_path",
 ]
 
@@ -121,8 +123,15 @@ def check_output_path(path: Path, kind: OutputKind = "folder") -> Path:
     text = str(path)
     if not text or "\0" in text:
         raise OutputError(f"{text!r}: not a valid output path")
-    if kind == "file" and path.is_dir():
-        raise OutputError(f"{path}: is a folder; give a file path")
+    try:
+        if kind == "file" and path.is_dir():
+            raise OutputError(f"{path}: is a folder; give a file path")
+        if kind == "tree" and path.exists() and not path.is_dir():
+            raise OutputError(f"{path}: exists and is not a folder")
+    except OSError as exc:
+        if isinstance(exc, OutputError):
+            raise
+        raise OutputError(f"{path}: not a valid output path ({exc.strerror})") from None
     check_writable_dir(path if kind == "folder" else path.parent)
     return path
 
@@ -173,9 +182,14 @@ def _acquire(path: Path, lock: Path) -> int:
             raise OutputError(f"{path}: output is not writable ({exc.strerror})") from None
         try:
             locked = _try_flock(fd)
+            for _ in range(3):  # a peek (live_holder) holds a shared lock for microseconds
+                if locked is not False:
+                    break
+                time.sleep(0.02)
+                locked = _try_flock(fd)
             if locked is False:
                 holder = LockHolder.parse(_read(fd))
-                raise OutputBusyError(_busy_message(path, holder), holder)
+                raise OutputBusyError(busy_message(path, holder), holder)
             try:
                 same = os.fstat(fd).st_ino == os.stat(lock).st_ino
             except FileNotFoundError:
@@ -185,7 +199,7 @@ def _acquire(path: Path, lock: Path) -> int:
                 continue
             old = LockHolder.parse(_read(fd))
             if locked is None and old is not None and old.pid != me.pid and old.alive_here():
-                raise OutputBusyError(_busy_message(path, old), old)  # no flock: trust the pid
+                raise OutputBusyError(busy_message(path, old), old)  # no flock: trust the pid
             if old is not None and old.pid != me.pid:
                 warnings.warn(
                     f"{path}: taking over the stale lock of a run that is gone ({old.describe()})",
@@ -204,10 +218,24 @@ def _acquire(path: Path, lock: Path) -> int:
     raise OutputError(f"{path}: could not take its lock {lock.name} (it keeps changing)")
 
 
-def _try_flock(fd: int) -> bool | None:
+def live_holder(path: Path, kind: OutputKind = "folder") -> LockHolder | None:
+    """The live run holding output ``path`` (``None`` if none; never takes the lock)."""
+    try:
+        fd = os.open(lock_path(path, kind), os.O_RDONLY | os.O_CLOEXEC)
+    except OSError:
+        return None
+    try:
+        if _try_flock(fd, fcntl.LOCK_SH) is not False:
+            return None
+        return LockHolder.parse(_read(fd)) or LockHolder(-1, "?", "?", "unreadable lock file")
+    finally:
+        os.close(fd)  # also drops the shared flock, if it was taken
+
+
+def _try_flock(fd: int, mode: int = fcntl.LOCK_EX) -> bool | None:
     """``True`` locked, ``False`` held by another, ``None`` the file system has no flock."""
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        fcntl.flock(fd, mode | fcntl.LOCK_NB)
     except BlockingIOError:
         return False
     except OSError as exc:
@@ -221,7 +249,7 @@ def _read(fd: int) -> str:
     return os.pread(fd, 4096, 0).decode(errors="replace")
 
 
-def _busy_message(path: Path, holder: LockHolder | None) -> str:
+def busy_message(path: Path, holder: LockHolder | None) -> str:
     who = holder.describe() if holder is not None else "its lock file is unreadable"
     return (
         f"{path}: another run is writing to it ({who}); wait for it to end or choose another output"
