@@ -75,7 +75,7 @@ def run_command(
         if os.environ.get("VSG_SIM_DEBUG"):
             raise
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"error: {message}", file=sys.stderr)
+        print(f"error: {' '.join(str(message).split())}", file=sys.stderr)  # one line, always
         return 2
 
 

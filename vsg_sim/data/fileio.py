@@ -32,6 +32,15 @@ class InputError(ValueError):
     """An input file cannot be read (missing, not a regular file, unreadable, too large)."""
 
 
+def first_lines(exc: BaseException, lines: int = 2, limit: int = 300) -> str:
+    """The first ``lines`` non-empty lines of ``exc``'s message, joined, at most ``limit``
+    characters: a library's multi-line error (torch's state-dict mismatches) inside a message
+    that must stay one line."""
+    parts = [p.strip() for p in str(exc).splitlines() if p.strip()][:lines]
+    text = " ".join(parts) or type(exc).__name__
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def check_writable_dir(path: Path) -> Path:
     """Create ``path`` if needed and check it is a writable folder; raise :class:`OutputError`."""
     path = Path(path)

@@ -21,7 +21,7 @@ from typing import Any
 
 import torch
 
-from vsg_sim.data.fileio import atomic_write_bytes
+from vsg_sim.data.fileio import atomic_write_bytes, first_lines
 from vsg_sim.data.taxonomy import Taxonomy, default_taxonomy
 from vsg_sim.learning.calibration import identity_calibration
 from vsg_sim.learning.embedding import VARIABILITIES, EmbeddingSpec, FeatureLayout
@@ -115,7 +115,7 @@ def load_checkpoint(
         size = os.path.getsize(path)
         raise CheckpointError(
             f"{path}: cannot read checkpoint ({size} bytes; truncated or not a vsg_sim "
-            f"checkpoint): {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+            f"checkpoint): {type(exc).__name__}: {first_lines(exc, 1)}"
         ) from exc
     if not isinstance(raw, dict) or raw.get("format") != CHECKPOINT_FORMAT:
         found = raw.get("format") if isinstance(raw, dict) else type(raw).__name__
@@ -154,7 +154,10 @@ def load_checkpoint(
         _check_finite(state, path)
         model.load_state_dict(state)
     except (ModelError, TypeError, RuntimeError, KeyError) as exc:
-        raise CheckpointError(f"{path}: cannot rebuild model {raw.get('model')!r}: {exc}") from exc
+        raise CheckpointError(
+            f"{path}: cannot rebuild model {raw.get('model')!r} (wrong architecture for its "
+            f"weights, or a damaged file): {first_lines(exc)}"
+        ) from exc
     model.eval()
     _check_calibration(model.calibration, path)
     if len(thresholds) != 3:

@@ -133,8 +133,13 @@ def evaluate_policies(config: EvalConfig, progress: bool = True) -> dict[str, An
     """Run the comparison; returns ``{"config", "episodes", "summary"}`` (JSON-ready)."""
     from tqdm import tqdm
 
+    from vsg_sim.planners import Need, planner_class
     from vsg_sim.rl.factory import make_env
+    from vsg_sim.rl.planner import DEFAULT_POLICY, load_policy
 
+    for name in config.planners:  # an unknown planner or a bad policy fails before any work
+        if Need.POLICY in planner_class(name).needs:
+            load_policy(config.policy or DEFAULT_POLICY)
     env = make_env(
         variability="default",
         dataset=config.dataset,
@@ -143,12 +148,6 @@ def evaluate_policies(config: EvalConfig, progress: bool = True) -> dict[str, An
         cache_size=4,
         invalid_action="raise",
     )
-    from vsg_sim.planners import Need, planner_class
-    from vsg_sim.rl.planner import DEFAULT_POLICY, load_policy
-
-    for name in config.planners:  # an unknown planner or a bad policy fails before any episode
-        if Need.POLICY in planner_class(name).needs:
-            load_policy(config.policy or DEFAULT_POLICY)
     kept: list[Episode] = []
     bar = tqdm(total=config.episodes, desc="evaluate", unit="episode", disable=not progress)
     seed = config.seed

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from vsg_sim.data.assets import DEFAULT_POLICY
+from vsg_sim.data.fileio import first_lines
 from vsg_sim.data.taxonomy import Taxonomy, default_taxonomy
 from vsg_sim.envs.observation import ClassTables, flat_feature_names, flat_object_features
 from vsg_sim.planners.base import Observation, Planner, PlanningProblem, RealisedChanges
@@ -74,12 +75,24 @@ def _load_policy(path: Path, stamp: tuple[tuple[str, int, int], ...]) -> Any:
             bool(net_cfg["with_variability"]),
             int(net_cfg["hidden"]),
         )
-        state = torch.load(path, map_location="cpu", weights_only=True)
-        net.load_state_dict(state)
     except PolicyError:
         raise
-    except (OSError, KeyError, TypeError, ValueError, RuntimeError) as exc:
-        raise PolicyError(f"policy {path}: cannot be loaded ({exc})") from None
+    except (OSError, KeyError, TypeError, ValueError) as exc:
+        raise PolicyError(f"policy {path}: its card {card_path.name} is unusable ({exc})") from None
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises RuntimeError, EOFError, UnpicklingError, OSError ...
+        raise PolicyError(
+            f"policy {path}: cannot read its weights ({path.stat().st_size} bytes; truncated or "
+            f"not a policy file): {first_lines(exc)}"
+        ) from None
+    try:
+        net.load_state_dict(state)
+    except (TypeError, KeyError, RuntimeError) as exc:  # another network, or not a state dict
+        raise PolicyError(
+            f"policy {path}: its weights do not fit the network its card describes ("
+            f"{first_lines(exc)})"
+        ) from None
     for name, tensor in net.state_dict().items():
         if not torch.isfinite(tensor).all():
             raise PolicyError(f"policy {path}: weight {name} is not finite")
