@@ -131,3 +131,48 @@ def test_nan_in_batched_predictions_is_an_error() -> None:
     assert predictions_from_logits(torch.full((4, 3), float("inf")), y, y, gid).prob.max() == 1.0
     with pytest.raises(PredictionError, match=r"NaN for 1 of 4 objects \(first in graph 1\)"):
         predictions_from_logits(logits, y, y, gid)
+
+
+def _lying_checkpoint(tmp_path: Path, how: str) -> Path:
+    """The shipped checkpoint made to lie: cut, emptied, given other sizes, poisoned."""
+    data = DEFAULT_CHECKPOINT.read_bytes()
+    out = tmp_path / f"{how}.pt"
+    if how == "truncated":
+        out.write_bytes(data[: len(data) // 2])
+    elif how == "empty":
+        out.write_bytes(b"")
+    elif how == "wrong architecture":  # the same weights, a model twice as wide
+        raw = torch.load(DEFAULT_CHECKPOINT, map_location="cpu", weights_only=True)
+        raw["hparams"] = {
+            **raw["hparams"],
+            "hidden_channels": 2 * raw["hparams"]["hidden_channels"],
+        }
+        torch.save(raw, out)
+    else:
+        raw = torch.load(DEFAULT_CHECKPOINT, map_location="cpu", weights_only=True)
+        raw["state_dict"][first_weight(raw)].view(-1)[0] = float("inf")
+        torch.save(raw, out)
+    return out
+
+
+LIES = {
+    "truncated": "truncated or not a vsg_sim checkpoint",
+    "empty": r"\(0 bytes; truncated",
+    "wrong architecture": r"wrong architecture for its weights.*size mismatch",
+    "non-finite": "non-finite value",
+}
+
+
+@pytest.mark.parametrize("how", list(LIES))
+def test_a_lying_checkpoint_is_one_error_naming_it(tmp_path: Path, how: str, capsys) -> None:
+    """Issue 25 part 4: the Python API raises a ValueError naming the file; the command line
+    prints it on one line with exit status 2 (``evaluate`` reads the checkpoint first)."""
+    from vsg_sim.cli.evaluate import main as evaluate_main
+
+    path = _lying_checkpoint(tmp_path, how)
+    with pytest.raises(CheckpointError, match=LIES[how]) as info:
+        load_checkpoint(path)
+    assert isinstance(info.value, ValueError) and str(info.value).startswith(f"{path}: ")
+    assert evaluate_main(["--checkpoint", str(path)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith(f"error: {path}: "), err

@@ -217,3 +217,24 @@ def test_variability_colours() -> None:
     c = variability_colours(np.array([0.0, 0.5, 1.0, 2.0]))
     assert c.dtype == np.uint8 and c.shape == (4, 3)
     assert c[0, 0] < c[1, 0] < c[2, 0] and (c[3] == c[2]).all()
+
+
+@pytest.mark.parametrize("how", ["empty", "truncated", "foreign"])
+def test_review_of_a_lying_recording_is_one_error_line(tmp_path: Path, how: str, capsys) -> None:
+    """Issue 25 part 4: RecordingError (a ValueError) naming the file; ``review`` exits 2."""
+    from vsg_sim.learning.prediction import DEFAULT_CHECKPOINT
+
+    path = tmp_path / f"{how}.rrd"
+    if how == "empty":
+        path.write_bytes(b"")
+    elif how == "truncated":
+        data = write_recording(tmp_path / "b.rrd", episodes(), PLANNERS).read_bytes()
+        path.write_bytes(data[: len(data) // 2])
+    else:  # another format under the name
+        path.write_bytes(DEFAULT_CHECKPOINT.read_bytes())
+    with pytest.raises(RecordingError) as info:
+        read_recording(path)
+    assert isinstance(info.value, ValueError) and str(info.value).startswith(f"{path}: ")
+    assert review_main([str(path)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith(f"error: {path}: "), err

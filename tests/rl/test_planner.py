@@ -108,3 +108,44 @@ def test_policy_files_load_and_bad_ones_are_named(tmp_path: Path) -> None:
     card = {"format": 99, "network": {}}
     with pytest.raises(PolicyError, match="format"):
         load_policy(_write(tmp_path, net, card))
+
+
+@pytest.mark.parametrize(
+    "how", ["truncated", "empty", "wrong architecture", "non-finite", "foreign"]
+)
+def test_a_lying_policy_is_one_error_naming_it(tmp_path: Path, how: str, capsys) -> None:
+    """Issue 25 part 4: PolicyError (a ValueError) naming the file; ``rl evaluate`` prints it
+    on one line with exit status 2, before it makes any env."""
+    from vsg_sim.cli.rl import main as rl_main
+
+    net = _network()
+    if how == "non-finite":
+        with torch.no_grad():
+            next(net.parameters())[0, 1] = float("inf")
+    path = _write(tmp_path, net)
+    data = path.read_bytes()
+    if how == "truncated":
+        path.write_bytes(data[: len(data) // 2])
+    elif how == "empty":
+        path.write_bytes(b"")
+    elif how == "wrong architecture":  # the card promises a wider network than the weights
+        card = json.loads(path.with_suffix(".json").read_text())
+        card["network"]["hidden"] = 32
+        path.with_suffix(".json").write_text(json.dumps(card))
+    elif how == "foreign":  # a DeltaVSG checkpoint where the policy should be
+        from vsg_sim.learning.prediction import DEFAULT_CHECKPOINT
+
+        path.write_bytes(DEFAULT_CHECKPOINT.read_bytes())
+    expect = {
+        "truncated": "cannot read its weights",
+        "empty": r"cannot read its weights \(0 bytes",
+        "wrong architecture": "do not fit the network its card describes.*size mismatch",
+        "non-finite": "is not finite",
+        "foreign": "do not fit the network its card describes",
+    }[how]
+    with pytest.raises(PolicyError, match=expect) as info:
+        load_policy(path)
+    assert isinstance(info.value, ValueError) and str(path) in str(info.value)
+    status = rl_main(["evaluate", "--planners", "ppo", "--policy", str(path), "--episodes", "1"])
+    err = capsys.readouterr().err.splitlines()
+    assert status == 2 and len(err) == 1 and err[0].startswith(f"error: policy {path}: "), err
