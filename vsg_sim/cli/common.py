@@ -23,7 +23,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
-from vsg_sim.data.fileio import OutputError, OutputWarning
+from vsg_sim.data.fileio import OutputError, OutputWarning, writable_cache_dir
 from vsg_sim.data.taxonomy import TaxonomyError
 
 if TYPE_CHECKING:
@@ -61,6 +61,7 @@ def run_command(
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _show_warning
+            _usable_matplotlib_dir()
             target = getattr(args, out) if out is not None else None
             with hold_output(target, kind) if target is not None else contextlib.nullcontext():
                 status = int(command(args))
@@ -110,6 +111,22 @@ def precheck_output(argv: Sequence[str], kind: OutputKind = "folder") -> int | N
         print(f"error: {exc}", file=sys.stderr)
         return 2
     return None
+
+
+def _usable_matplotlib_dir() -> None:
+    """Point ``MPLCONFIGDIR`` at a temporary folder (one warning) when matplotlib's own cannot
+    be written (a read-only HOME): set here, it is shared by the workers, which would
+    otherwise each make a temporary folder of their own and rebuild the font cache."""
+    if os.environ.get("MPLCONFIGDIR"):
+        return
+    try:
+        base = Path(os.environ.get("XDG_CONFIG_HOME") or Path.home() / ".config")
+    except RuntimeError:  # no HOME and no passwd entry
+        base = Path("/nonexistent")
+    preferred = base / "matplotlib"
+    usable = writable_cache_dir(preferred, "matplotlib", "set MPLCONFIGDIR to choose one")
+    if usable != preferred:
+        os.environ["MPLCONFIGDIR"] = str(usable)
 
 
 def _show_warning(

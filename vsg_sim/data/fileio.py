@@ -13,6 +13,7 @@ import os
 import shutil
 import stat
 import tempfile
+import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -55,6 +56,37 @@ def check_writable_dir(path: Path) -> Path:
     if not os.access(path, os.W_OK | os.X_OK):
         raise OutputError(f"{path}: output folder is not writable")
     return path
+
+
+def writable_cache_dir(preferred: Path, name: str, hint: str = "") -> Path:
+    """``preferred`` if it can be created and written, else a private temporary folder
+    (``$TMPDIR/NAME-cache-UID``, reused by later runs) with an :class:`OutputWarning`: a
+    read-only or missing HOME degrades the cache instead of failing the command. ``hint``
+    ends the warning (how to choose a folder)."""
+    preferred = Path(preferred)
+    try:
+        preferred.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".probe.", dir=preferred)  # root on EROFS too
+        os.close(fd)
+        os.unlink(probe)
+        return preferred
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+    fallback = Path(tempfile.gettempdir()) / f"{name}-cache-{os.getuid()}"
+    try:
+        fallback.mkdir(mode=0o700, exist_ok=True)
+        info = fallback.lstat()
+        if not stat.S_ISDIR(info.st_mode) or info.st_uid != os.getuid():
+            raise PermissionError  # someone else's folder (or a link) under a shared /tmp
+    except OSError:
+        fallback = Path(tempfile.mkdtemp(prefix=f"{name}-cache-"))
+    more = f" ({hint})" if hint else ""
+    warnings.warn(
+        f"{preferred}: cache folder not writable ({reason}); using {fallback}{more}",
+        OutputWarning,
+        stacklevel=2,
+    )
+    return fallback
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:

@@ -9,6 +9,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from vsg_sim.data.fileio import writable_cache_dir
 from vsg_sim.synth.config import CONFIG_FILE, GENERATOR_VERSION, GROUND_TRUTH_FILE, SynthConfig
 from vsg_sim.synth.generator import write_synthetic
 
@@ -16,11 +17,20 @@ CACHE_ENV = "VSG_SIM_CACHE"
 
 
 def cache_root(cache_dir: Path | str | None = None) -> Path:
-    """The cache folder: ``cache_dir``, else ``$VSG_SIM_CACHE``, else ``~/.cache/vsg_sim``."""
+    """The cache folder: ``cache_dir``, else ``$VSG_SIM_CACHE``, else
+    ``$XDG_CACHE_HOME/vsg_sim``, else ``~/.cache/vsg_sim`` (where the cache is read; a cache
+    that cannot be written is replaced by a temporary one when a set must be generated)."""
     if cache_dir is not None:
         return Path(cache_dir)
     env = os.environ.get(CACHE_ENV)
-    return Path(env) if env else Path.home() / ".cache" / "vsg_sim"
+    if env:
+        return Path(env)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    try:
+        base = Path(xdg) if xdg else Path.home() / ".cache"
+    except RuntimeError:  # no HOME and no passwd entry
+        base = Path(tempfile.gettempdir())
+    return base / "vsg_sim"
 
 
 def _default_config(seed: int) -> SynthConfig:
@@ -51,10 +61,14 @@ def cached_dataset_root(
         if config != SynthConfig(seed=config.seed):
             text = json.dumps(config.to_json(), sort_keys=True)
             key += "-" + hashlib.sha256(text.encode()).hexdigest()[:10]
-    root = cache_root(cache_dir) / f"synthetic-v{GENERATOR_VERSION}-{key}"
+    name = f"synthetic-v{GENERATOR_VERSION}-{key}"
+    root = cache_root(cache_dir) / name
     if (root / CONFIG_FILE).is_file() and (root / GROUND_TRUTH_FILE).is_file():
-        return root
-    root.parent.mkdir(parents=True, exist_ok=True)
+        return root  # also from a read-only cache
+    hint = f"set {CACHE_ENV} to a writable folder to keep the set between runs"
+    root = writable_cache_dir(root.parent, "vsg_sim", hint) / name
+    if (root / CONFIG_FILE).is_file() and (root / GROUND_TRUTH_FILE).is_file():
+        return root  # generated into the temporary cache by an earlier run
     tmp = Path(tempfile.mkdtemp(prefix=f".{root.name}.", suffix=".part", dir=root.parent))
     try:
         write_synthetic(tmp / "data", config)
