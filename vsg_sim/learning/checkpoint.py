@@ -144,6 +144,26 @@ def load_checkpoint(
         raise CheckpointError(f"{path}: feature layout differs from the checkpoint's: {diff}")
     if stored_layout != spec.layout:
         raise CheckpointError(f"{path}: inconsistent checkpoint (layout vs embedding spec)")
+    model, config = _rebuild_model(raw, config, path)
+    _check_calibration(model.calibration, path)
+    if len(thresholds) != 3:
+        raise CheckpointError(f"{path}: expected 3 thresholds, found {len(thresholds)}")
+    if not all(math.isfinite(x) and 0.0 <= x <= 1.0 for x in thresholds):
+        raise CheckpointError(f"{path}: thresholds {list(thresholds)} are not all in [0, 1]")
+    return Checkpoint(
+        model=model,
+        spec=spec,
+        config=config,
+        taxonomy_digest=digest,
+        thresholds=(thresholds[0], thresholds[1], thresholds[2]),
+        metadata=dict(raw.get("metadata", {})),
+    )
+
+
+def _rebuild_model(
+    raw: Mapping[str, Any], config: TrainConfig, path: Path
+) -> tuple[ChangeModel, TrainConfig]:
+    """The checkpoint's model with its weights, in eval mode (and the config it implies)."""
     try:
         with torch.random.fork_rng(devices=[]):
             model = model_class(str(raw["model"]))(**raw["hparams"])
@@ -159,19 +179,7 @@ def load_checkpoint(
             f"weights, or a damaged file): {first_lines(exc)}"
         ) from exc
     model.eval()
-    _check_calibration(model.calibration, path)
-    if len(thresholds) != 3:
-        raise CheckpointError(f"{path}: expected 3 thresholds, found {len(thresholds)}")
-    if not all(math.isfinite(x) and 0.0 <= x <= 1.0 for x in thresholds):
-        raise CheckpointError(f"{path}: thresholds {list(thresholds)} are not all in [0, 1]")
-    return Checkpoint(
-        model=model,
-        spec=spec,
-        config=config,
-        taxonomy_digest=digest,
-        thresholds=(thresholds[0], thresholds[1], thresholds[2]),
-        metadata=dict(raw.get("metadata", {})),
-    )
+    return model, config
 
 
 def _check_finite(state: Mapping[str, Any], path: Path) -> None:
