@@ -6,6 +6,8 @@
 * :mod:`~vsg_sim.runtime.journal` and :mod:`~vsg_sim.runtime.journalled`: one journal, one
   resume (:func:`run_journalled`), for the benchmark, the paper's tables and the studies;
 * :mod:`~vsg_sim.runtime.run_folder`: one run per output folder, outputs committed as a set;
+* :mod:`~vsg_sim.runtime.out_lock`: every ``--out`` checked and locked before any work
+  (:func:`hold_output`: pid, host, start; stale locks taken over);
 * :mod:`~vsg_sim.runtime.signals`: SIGINT / SIGTERM as a clean stop;
 * :mod:`~vsg_sim.runtime.workers`: worker processes that die with their parent, the one
   peak-RSS measure; :mod:`~vsg_sim.runtime.guarded`: a call in a child process guarded
@@ -29,6 +31,7 @@ from vsg_sim.runtime.executor import (
 )
 from vsg_sim.runtime.journal import JournalError, fingerprint
 from vsg_sim.runtime.journalled import JournalledRun, TaskCodec, run_journalled
+from vsg_sim.runtime.out_lock import OutputBusyError, hold_output
 from vsg_sim.runtime.run_folder import RunFolder, verify_outputs
 from vsg_sim.runtime.signals import RunInterrupted, SignalGuard
 from vsg_sim.runtime.workers import (
@@ -53,6 +56,7 @@ __all__ = [
     "JournalledRun",
     "LocalExecutor",
     "Outcome",
+    "OutputBusyError",
     "RayExecutor",
     "RunFolder",
     "RunInterrupted",
@@ -63,6 +67,7 @@ __all__ = [
     "WorkerInfo",
     "die_with_parent",
     "fingerprint",
+    "hold_output",
     "init_worker_process",
     "make_executor",
     "peak_rss_mb",
