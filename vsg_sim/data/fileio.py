@@ -13,6 +13,7 @@ import os
 import shutil
 import stat
 import tempfile
+import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -23,22 +24,69 @@ class OutputError(OSError):
     """An output path cannot be written (not writable, exists, ...)."""
 
 
+class OutputWarning(UserWarning):
+    """An output or cache path was replaced: a stale lock taken over, a cache moved to a
+    temporary folder (the command lines print it as one ``warning: ...`` line)."""
+
+
 class InputError(ValueError):
     """An input file cannot be read (missing, not a regular file, unreadable, too large)."""
+
+
+def first_lines(exc: BaseException, lines: int = 2, limit: int = 300) -> str:
+    """The first ``lines`` non-empty lines of ``exc``'s message, joined, at most ``limit``
+    characters: a library's multi-line error (torch's state-dict mismatches) inside a message
+    that must stay one line."""
+    parts = [p.strip() for p in str(exc).splitlines() if p.strip()][:lines]
+    text = " ".join(parts) or type(exc).__name__
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def check_writable_dir(path: Path) -> Path:
     """Create ``path`` if needed and check it is a writable folder; raise :class:`OutputError`."""
     path = Path(path)
     try:
+        if path.exists() and not path.is_dir():
+            raise OutputError(f"{path}: exists and is not a folder")
         path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
+    except OutputError:
+        raise
+    except OSError as exc:  # a file on the way, no permission, a name too long ...
         raise OutputError(f"{path}: cannot create output folder ({exc.strerror})") from exc
-    if not path.is_dir():
-        raise OutputError(f"{path}: exists and is not a folder")
     if not os.access(path, os.W_OK | os.X_OK):
         raise OutputError(f"{path}: output folder is not writable")
     return path
+
+
+def writable_cache_dir(preferred: Path, name: str, hint: str = "") -> Path:
+    """``preferred`` if it can be created and written, else a private temporary folder
+    (``$TMPDIR/NAME-cache-UID``, reused by later runs) with an :class:`OutputWarning`: a
+    read-only or missing HOME degrades the cache instead of failing the command. ``hint``
+    ends the warning (how to choose a folder)."""
+    preferred = Path(preferred)
+    try:
+        preferred.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".probe.", dir=preferred)  # root on EROFS too
+        os.close(fd)
+        os.unlink(probe)
+        return preferred
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+    fallback = Path(tempfile.gettempdir()) / f"{name}-cache-{os.getuid()}"
+    try:
+        fallback.mkdir(mode=0o700, exist_ok=True)
+        info = fallback.lstat()
+        if not stat.S_ISDIR(info.st_mode) or info.st_uid != os.getuid():
+            raise PermissionError  # someone else's folder (or a link) under a shared /tmp
+    except OSError:
+        fallback = Path(tempfile.mkdtemp(prefix=f"{name}-cache-"))
+    more = f" ({hint})" if hint else ""
+    warnings.warn(
+        f"{preferred}: cache folder not writable ({reason}); using {fallback}{more}",
+        OutputWarning,
+        stacklevel=2,
+    )
+    return fallback
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:

@@ -21,7 +21,7 @@ from typing import Any
 
 import torch
 
-from vsg_sim.data.fileio import atomic_write_bytes
+from vsg_sim.data.fileio import atomic_write_bytes, first_lines
 from vsg_sim.data.taxonomy import Taxonomy, default_taxonomy
 from vsg_sim.learning.calibration import identity_calibration
 from vsg_sim.learning.embedding import VARIABILITIES, EmbeddingSpec, FeatureLayout
@@ -115,7 +115,7 @@ def load_checkpoint(
         size = os.path.getsize(path)
         raise CheckpointError(
             f"{path}: cannot read checkpoint ({size} bytes; truncated or not a vsg_sim "
-            f"checkpoint): {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+            f"checkpoint): {type(exc).__name__}: {first_lines(exc, 1)}"
         ) from exc
     if not isinstance(raw, dict) or raw.get("format") != CHECKPOINT_FORMAT:
         found = raw.get("format") if isinstance(raw, dict) else type(raw).__name__
@@ -144,18 +144,7 @@ def load_checkpoint(
         raise CheckpointError(f"{path}: feature layout differs from the checkpoint's: {diff}")
     if stored_layout != spec.layout:
         raise CheckpointError(f"{path}: inconsistent checkpoint (layout vs embedding spec)")
-    try:
-        with torch.random.fork_rng(devices=[]):
-            model = model_class(str(raw["model"]))(**raw["hparams"])
-        state = dict(raw["state_dict"])
-        if "calibration" not in state:  # written before calibration existed: raw outputs
-            state["calibration"] = identity_calibration(int(model.calibration.shape[1]))
-            config = dataclasses.replace(config, calibration="none")
-        _check_finite(state, path)
-        model.load_state_dict(state)
-    except (ModelError, TypeError, RuntimeError, KeyError) as exc:
-        raise CheckpointError(f"{path}: cannot rebuild model {raw.get('model')!r}: {exc}") from exc
-    model.eval()
+    model, config = _rebuild_model(raw, config, path)
     _check_calibration(model.calibration, path)
     if len(thresholds) != 3:
         raise CheckpointError(f"{path}: expected 3 thresholds, found {len(thresholds)}")
@@ -169,6 +158,28 @@ def load_checkpoint(
         thresholds=(thresholds[0], thresholds[1], thresholds[2]),
         metadata=dict(raw.get("metadata", {})),
     )
+
+
+def _rebuild_model(
+    raw: Mapping[str, Any], config: TrainConfig, path: Path
+) -> tuple[ChangeModel, TrainConfig]:
+    """The checkpoint's model with its weights, in eval mode (and the config it implies)."""
+    try:
+        with torch.random.fork_rng(devices=[]):
+            model = model_class(str(raw["model"]))(**raw["hparams"])
+        state = dict(raw["state_dict"])
+        if "calibration" not in state:  # written before calibration existed: raw outputs
+            state["calibration"] = identity_calibration(int(model.calibration.shape[1]))
+            config = dataclasses.replace(config, calibration="none")
+        _check_finite(state, path)
+        model.load_state_dict(state)
+    except (ModelError, TypeError, RuntimeError, KeyError) as exc:
+        raise CheckpointError(
+            f"{path}: cannot rebuild model {raw.get('model')!r} (wrong architecture for its "
+            f"weights, or a damaged file): {first_lines(exc)}"
+        ) from exc
+    model.eval()
+    return model, config
 
 
 def _check_finite(state: Mapping[str, Any], path: Path) -> None:
