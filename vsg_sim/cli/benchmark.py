@@ -46,8 +46,9 @@ from vsg_sim.runtime import RunInterrupted
 
 #: Fields of :class:`BenchmarkConfig` that no flag sets, and why (none: every field has one).
 FIELDS_WITHOUT_FLAGS: dict[str, str] = {}
-#: Places of a ``--visits --quick`` run.
+#: Places of a ``--visits --quick`` run, and the long-term run's default output folder.
 QUICK_PLACES = 12
+LONG_TERM_OUT = Path("runs/long_term")
 
 
 def _default(name: str) -> Any:
@@ -345,7 +346,6 @@ def long_term_config_from_args(args: argparse.Namespace) -> LongTermConfig:
     planners = [p.strip() for p in args.planners.split(",") if p.strip()]
     planner = "vsg" if args.planners == ",".join(_default("planners")) else ",".join(planners)
     quick = args.quick
-    out = args.out if args.out != _default("out") else Path("runs/long_term")
     return LongTermConfig(
         visits=args.visits,
         n=n[0],
@@ -359,7 +359,7 @@ def long_term_config_from_args(args: argparse.Namespace) -> LongTermConfig:
         record_scenes=min(args.record_pairs, 1),
         bootstrap=200 if quick else 1000,
         draws=200 if quick else 1000,
-        out=out,
+        out=args.out,
     )
 
 
@@ -409,7 +409,10 @@ def _run_cli(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return run_command(_run_cli, build_parser().parse_args(argv), out="out")
+    args = build_parser().parse_args(argv)
+    if args.visits is not None and args.out == _default("out"):
+        args.out = LONG_TERM_OUT  # held by run_command: the folder the run writes
+    return run_command(_run_cli, args, out="out")
 
 
 if __name__ == "__main__":
