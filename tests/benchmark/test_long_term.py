@@ -63,6 +63,7 @@ def test_same_seed_same_figures_and_resume_is_identical(
     _, doc = run
     again = run_long_term(_config(visits_root, tmp_path / "again"), progress=False)
     resumed = run_long_term(_config(visits_root, tmp_path / "again"), progress=False, resume=True)
+
     def strip(d: dict) -> str:  # JSON text: NaN (a visit no place could score) equals NaN
         return json.dumps({k: v for k, v in d.items() if k not in RUN_KEYS}, sort_keys=True)
 
