@@ -7,7 +7,6 @@ beside it: :mod:`vsg_sim.envs.config` (options), :mod:`vsg_sim.envs.episodes` (d
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import fields, replace
 from pathlib import Path
@@ -24,14 +23,17 @@ from vsg_sim.data.taxonomy import Taxonomy, default_taxonomy
 from vsg_sim.envs.actions import InvalidActionError, parse_action
 from vsg_sim.envs.config import COORD_LIMIT, DISTANCE_LIMIT, EnvConfig, EpisodeError
 from vsg_sim.envs.episodes import EpisodeSource, default_dataset_root, pair_transform
-from vsg_sim.envs.observation import ObservationBuilder, VariabilitySource
+from vsg_sim.envs.observation import EpisodeObjects, ObservationBuilder, VariabilitySource
 from vsg_sim.envs.pair_world import PairWorld
-from vsg_sim.envs.sensing import Reading
+from vsg_sim.envs.sensing import Reading, apply_noise
+from vsg_sim.envs.tables import PairTables, TableCache, build_tables
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 ENV_ID = "VSGChangeDetection-v0"
+#: The env's backends: the MuJoCo simulation (reference, renders) and its precomputed tables.
+BACKENDS = ("mujoco", "tables")
 
 
 def _as_tuples(traj: FloatArray) -> tuple[tuple[float, float, float], ...]:
@@ -139,8 +141,16 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         scan_transforms: Mapping[str, FloatArray] | None = None,
         taxonomy: Taxonomy | None = None,
         variability: VariabilitySource | None = None,
+        backend: str = "mujoco",
         **overrides: Any,
     ) -> None:
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+        if backend == "tables" and render_mode is not None:
+            raise ValueError(
+                f"render_mode={render_mode!r} needs backend='mujoco': the tables backend keeps "
+                "no MuJoCo world to render (pass backend='mujoco' to render or record)"
+            )
         if config is None:
             config = EnvConfig()
         elif isinstance(config, Mapping):
@@ -164,6 +174,7 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
                 "variability must be a callable scan -> (instance_ids, (K, 3) probabilities)"
             )
         self.config = config
+        self.backend = backend
         self.render_mode = render_mode
         self.taxonomy = taxonomy or default_taxonomy()
         self._source = EpisodeSource(dataset, config, self.taxonomy, scan_transforms)
@@ -173,7 +184,13 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         m = config.max_objects
         self.observation_space = self._observations.space
         self.action_space = spaces.Discrete(m)
-        self._layout: PairWorld | None = None
+        self._layout: PairWorld | None = None  # mujoco backend: the simulated pair
+        self._tables: PairTables | None = None  # tables backend: the pair's tables
+        self._table_cache = TableCache(config.table_cache_size)
+        self._objects: EpisodeObjects | None = None
+        self._start = 0  # which start pose of the pair
+        self._state = 0  # tables backend: the rest pose's state
+        self._pose = np.zeros(3)  # (3,) the rest pose the base is at
         self._renderer: mujoco.Renderer | None = None
         self._renderer_model: mujoco.MjModel | None = None
         self._n_required = 0
@@ -186,6 +203,7 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         self._node = 0  # the robot's node in distance_matrix(): 0 start, k + 1 object k
         self._distances: FloatArray | None = None  # this episode's (N + 1, N + 1) matrix
         self._cells: NDArray[np.int64] | None = None  # (N + 1,) grid cells of the nodes
+        self._objects_of: PairWorld | PairTables | None = None
         self._variability: FloatArray | None = None  # (N, 3) predictions for this episode
         self._start_xy = np.zeros(2)
         self._visited = np.zeros(m, dtype=bool)
@@ -225,17 +243,29 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
             isinstance(n, bool) or not (isinstance(n, int | np.integer) and n >= 1)
         ):
             raise ValueError(f"n must be None or an int >= 1, got {n!r}")
-        layout = self._source.choose(options, None if n is None else int(n), self.np_random)
-        self._layout = layout
-        self._n_required = int(layout.true_changed.sum()) if n is None else int(n)
-        # reset the simulation and place the base on a random free cell
-        w = layout.world
-        mujoco.mj_resetData(w.model, w.data)
-        cell = int(layout.start_cells[int(self.np_random.integers(len(layout.start_cells)))])
-        xy = layout.real_planner.cell_xy(cell)
-        yaw = float(self.np_random.uniform(-math.pi, math.pi))
-        layout.base.set_pose(np.array([xy[0], xy[1], yaw]))
-        self._start_xy = xy.copy()
+        need = None if n is None else int(n)
+        if self.backend == "tables":
+            tables = self._source.choose(options, need, self.np_random, self._tables_for)
+            self._tables, self._layout = tables, None
+            self._objects = tables.objects
+            pair_changed, num_starts = tables.true_changed, tables.num_starts
+        else:
+            layout = self._source.choose(options, need, self.np_random, self._source.world_for)
+            self._layout, self._tables = layout, None
+            if self._objects is None or self._objects_of is not layout:
+                self._objects = EpisodeObjects.of(layout)
+            pair_changed, num_starts = layout.true_changed, len(layout.start_poses)
+        self._objects_of = self._tables if self._tables is not None else self._layout
+        self._n_required = int(pair_changed.sum()) if n is None else int(n)
+        # the base starts at rest on one of the pair's start poses
+        self._start = int(self.np_random.integers(num_starts))
+        self._state = self._start
+        if self._tables is not None:
+            self._pose = self._tables.poses[self._start].copy()
+        else:
+            self._pose = self._require_layout().start_poses[self._start].copy()
+            self._require_layout().rest(self._pose)
+        self._start_xy = self._pose[:2].copy()
         m = self.config.max_objects
         self._visited = np.zeros(m, dtype=bool)
         self._observed = np.zeros(m, dtype=bool)
@@ -249,20 +279,62 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         self._node = 0
         self._distances = None
         self._cells = None
-        self._variability = self._predicted(layout)
+        pair = self._pair()
+        self._variability = self._predicted(pair.scene, pair.prior_id, pair.object_ids)
         info = {
-            "scene_id": layout.scene.scene_id,
-            "prior_id": layout.prior_id,
-            "realised_id": layout.realised_id,
-            "num_objects": len(layout.object_ids),
+            "scene_id": pair.scene.scene_id,
+            "prior_id": pair.prior_id,
+            "realised_id": pair.realised_id,
+            "num_objects": len(pair.object_ids),
             "n_required": self._n_required,
-            "num_changes": int(layout.true_changed.sum()),
+            "num_changes": int(pair.true_changed.sum()),
             "action_mask": self.action_masks().astype(np.int8),
         }
         return self._obs(), info
 
+    def _tables_for(self, scene: Scene, prior_id: str, realised_id: str) -> PairTables:
+        """The pair's tables, from this env's cache or built from a fresh world (not kept)."""
+        return self._table_cache.get(
+            (scene.scene_id, prior_id, realised_id),
+            lambda: build_tables(self._source.build(scene, prior_id, realised_id), self.config),
+        )
+
+    def _pair(self) -> PairWorld | PairTables:
+        """What the episode runs on (either backend): ids, ground truth, the scene."""
+        pair = self._tables if self._tables is not None else self._layout
+        if pair is None:
+            raise RuntimeError("call reset() before using the environment")
+        return pair
+
+    def _move(self, k: int) -> tuple[float, int, float, bool, FloatArray, FloatArray]:
+        """Drive to inspect object ``k`` from the current rest pose (either backend).
+
+        Returns (metres, physics steps, simulated seconds, reached, (K + 2, 3) trajectory,
+        (3,) the rest pose after)."""
+        if self._tables is not None:
+            t, i = self._tables, self._state
+            ns = int(t.next_state[i, k])
+            self._state = ns
+            return (
+                float(t.distance[i, k]),
+                int(t.sim_steps[i, k]),
+                float(t.sim_time[i, k]),
+                bool(t.reached[i, k]),
+                t.trajectory(i, k),
+                t.poses[ns].copy(),
+            )
+        drive, stop = self._require_layout().move(self._pose, k, self.config)
+        return (
+            drive.distance,
+            drive.sim_steps,
+            drive.sim_time,
+            drive.reached,
+            drive.trajectory,
+            stop,
+        )
+
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
-        layout = self._require_layout()
+        pair = self._pair()
         if self._done:
             raise RuntimeError(
                 "step() after the episode ended (terminated or truncated): call reset() first"
@@ -273,9 +345,9 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
             if self.config.invalid_action == "raise":
                 raise InvalidActionError(masked)
             return self._noop_step(action)
-        base = layout.base
-        start = base.pose()
-        drive = layout.drive_to(layout.inspection_xy(k, self._start_xy, self.config))
+        start = self._pose.copy()
+        distance, sim_steps, sim_time, reached, trajectory, stop = self._move(k)
+        self._pose = stop
         sensed = self._sense(k)
         reading = sensed[0][1]
         for j, r in sensed:
@@ -284,55 +356,63 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
             self._observed[j] = self._observed[j] or r.observed
             if r.changed and not self._detected[j]:
                 self._detected[j] = True
-                if layout.true_changed[j]:
+                if pair.true_changed[j]:
                     self._found += 1
                 else:
                     self._false += 1
         self._steps += 1
         self._node = k + 1
-        self._total_distance += drive.distance
-        self._sim_steps += drive.sim_steps
+        self._total_distance += distance
+        self._sim_steps += sim_steps
         terminated, truncated = self._episode_end()
         info = {
             "invalid_action": False,
-            "distance": drive.distance,
+            "distance": distance,
             "penalty": 0.0,
             "total_distance": self._total_distance,
             "changes_found": self._found,
             "false_detections": self._false,
             "n_required": self._n_required,
-            "object_id": int(layout.object_ids[k]),
+            "object_id": int(pair.object_ids[k]),
             "reading": reading,
             "sensed": tuple(sensed),
-            "reached": drive.reached,
-            "trajectory": _as_tuples(drive.trajectory),
+            "reached": reached,
+            "trajectory": _as_tuples(trajectory),
             "start_pose": start,
-            "sim_steps": drive.sim_steps,
-            "sim_time": drive.sim_time,
+            "sim_steps": sim_steps,
+            "sim_time": sim_time,
             "total_sim_steps": self._sim_steps,
             "action_mask": self.action_masks().astype(np.int8),
         }
-        return self._obs(), -drive.distance, terminated, truncated, info
+        return self._obs(), -distance, terminated, truncated, info
 
     def _sense(self, k: int) -> list[tuple[int, Reading]]:
         """Readings from where the base stopped: the target ``k`` first; with
         ``sensing="viewpoint"`` also every other not yet visited object the sensor observes
         (in range and line of sight), in index order (the noise draws follow that order)."""
-        layout = self._require_layout()
-        origin = layout.base.sensor_origin()
-        rows = layout.prior_rows
-        out = [(k, layout.sensor.sense(origin, int(rows[k]), self.np_random))]
+        n = self._pair().num_objects
+        order = [k]
         if self.config.sensing == "viewpoint":
-            for j in np.flatnonzero(~self._visited[: layout.num_objects]):
-                if int(j) == k:
-                    continue
-                r = layout.sensor.sense(origin, int(rows[j]), self.np_random)
-                if r.observed:
-                    out.append((int(j), r))
+            order += [int(j) for j in np.flatnonzero(~self._visited[:n]) if int(j) != k]
+        out = []
+        for j in order:
+            r = apply_noise(self._read(j), self.config.sensor, self.np_random)
+            if j == k or r.observed:
+                out.append((j, r))
         return out
 
+    def _read(self, j: int) -> Reading:
+        """The noise-free reading of object ``j`` from the current rest pose."""
+        if self._tables is not None:
+            r = self._tables.readings[self._state, j]
+            assert r is not None  # built for every object the sensing mode reads
+            reading: Reading = r
+            return reading
+        layout = self._require_layout()
+        return layout.sensor.read(layout.sensor_origin(self._pose), int(layout.prior_rows[j]))
+
     def _episode_end(self) -> tuple[bool, bool]:
-        n_obj = len(self._require_layout().object_ids)
+        n_obj = self._pair().num_objects
         terminated = self._found >= self._n_required
         truncated = not terminated and (
             bool(self._visited[:n_obj].all()) or self._steps >= self.config.step_limit
@@ -344,7 +424,7 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         """A masked action under ``invalid_action="noop"``: nothing moves, nothing is sensed."""
         self._steps += 1
         terminated, truncated = self._episode_end()
-        pose = self._require_layout().base.pose()
+        pose = self._pose
         penalty = float(self.config.invalid_action_penalty)
         info = {
             "invalid_action": True,
@@ -391,9 +471,8 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         Never all False: once the episode has ended, every object row is True (a vector env's
         autoreset spends the next action on ``reset`` and ignores it; masking libraries need
         one allowed action to build their distribution)."""
-        layout = self._require_layout()
         mask = np.zeros(self.config.max_objects, dtype=bool)
-        mask[: len(layout.object_ids)] = True
+        mask[: self._pair().num_objects] = True
         if self._done:
             return mask
         return mask & ~self._visited
@@ -401,22 +480,24 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
     # -- for planners ---------------------------------------------------------------------------
     @property
     def scene(self) -> Scene:
-        return self._require_layout().scene
+        return self._pair().scene
 
     @property
     def prior_scan(self) -> Scan:
         """The prior scene graph (what the robot believes), in its own (= the world's) frame."""
-        layout = self._require_layout()
-        return layout.scene.scan(layout.prior_id)
+        pair = self._pair()
+        return pair.scene.scan(pair.prior_id)
 
     @property
     def object_ids(self) -> NDArray[np.int64]:
         """(N,) instance ids of the inspectable prior objects; action ``i`` inspects ``object_ids[i]``."""
-        return self._require_layout().object_ids.copy()
+        return self._pair().object_ids.copy()
 
     @property
     def robot_pose(self) -> FloatArray:
-        return self._require_layout().base.pose()
+        """(3,) x, y, yaw of the base (at rest between steps)."""
+        self._pair()
+        return self._pose.copy()
 
     @property
     def variability(self) -> FloatArray | None:
@@ -430,27 +511,18 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         Changes that no viewpoint can see (inside a cabinet, behind furniture) are not
         detectable by any planner; a benchmark counts only these as the trial's changes.
         """
-        layout = self._require_layout()
-        out = np.zeros(len(layout.object_ids), dtype=bool)
-        height = float(layout.base.sensor_origin()[2])
-        quiet = np.random.default_rng(0)  # never touches self.np_random
-        for k in np.flatnonzero(layout.true_changed):
-            xy = layout.inspection_xy(int(k), self._start_xy, self.config)
-            # where the base really gets to: moved furniture may wall off the viewpoint
-            goal = layout.reachable_goal(self._start_xy, xy)
-            if goal is None:
-                continue
-            xy = layout.real_planner.cell_xy(goal)
-            origin = np.array([xy[0], xy[1], height])
-            out[k] = layout.sensor.sense(origin, int(layout.prior_rows[k]), quiet).true_changed
-        return out
+        if self._tables is not None:
+            return self._tables.detectable[self._start].copy()
+        return self._require_layout().detectable_changes(self._start_xy, self.config)
 
     def viewpoints(self) -> FloatArray:
         """(N, 2) the x, y each object is inspected from (planned on the prior map)."""
+        if self._tables is not None:
+            return self._tables.viewpoints.copy()
         layout = self._require_layout()
-        out = np.zeros((len(layout.object_ids), 2))
-        for k in range(len(layout.object_ids)):
-            out[k] = layout.inspection_xy(k, self._start_xy, self.config)
+        out = np.zeros((layout.num_objects, 2))
+        for k in range(layout.num_objects):
+            out[k] = layout.inspection_xy(k, self.config)
         return out
 
     def distance_matrix(self) -> FloatArray:
@@ -465,59 +537,61 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
     # -- internals ------------------------------------------------------------------------------
     def _require_layout(self) -> PairWorld:
         if self._layout is None:
+            if self._tables is not None:
+                raise RuntimeError(
+                    "the tables backend keeps no MuJoCo world: use backend='mujoco' for this"
+                )
             raise RuntimeError("call reset() before using the environment")
         return self._layout
 
-    def _node_cells(self) -> NDArray[np.int64]:
-        """(N + 1,) prior-grid cells of the nodes: the start, then each object's viewpoint."""
-        if self._cells is None:
-            layout = self._require_layout()
-            planner = layout.prior_planner
-            start = planner.grid.index(*planner.grid.cell_of(self._start_xy))
-            cells = [start]
-            for k in range(len(layout.object_ids)):
-                vp = layout.viewpoint(k, self._start_xy, self.config)
-                cells.append(vp.cell if vp is not None else start)
-            self._cells = np.array(cells, dtype=np.int64)
-        return self._cells
-
     def _distance_matrix(self) -> FloatArray:
         if self._distances is None:
-            planner = self._require_layout().prior_planner
-            self._distances = planner.distance_matrix(self._node_cells())
+            if self._tables is not None:
+                mat = self._tables.node_rows[self._start]
+                self._distances = np.minimum(mat, mat.T)
+            else:
+                layout = self._require_layout()
+                cells = layout.node_cells(self._start_xy, self.config)
+                self._distances = layout.prior_planner.distance_matrix(cells)
         return self._distances
 
     def _node_distances(self, node: int) -> FloatArray:
-        """(N,) distances from node ``node`` to every viewpoint: one Dijkstra (cached per cell),
-        not the whole matrix, unless a planner asked for the matrix already."""
+        """(N,) distances from node ``node`` to every viewpoint: one Dijkstra row (cached per
+        cell), not the whole matrix, unless a planner asked for the matrix already."""
         if self._distances is not None:
             return self._distances[node, 1:]
-        cells = self._node_cells()
-        planner = self._require_layout().prior_planner
-        out: FloatArray = planner.from_goal(int(cells[node]))[0][cells[1:]]
+        if self._tables is not None:
+            row: FloatArray = self._tables.node_rows[self._start, node, 1:]
+            return row
+        layout = self._require_layout()
+        if self._cells is None:
+            self._cells = layout.node_cells(self._start_xy, self.config)
+        cells = self._cells
+        out: FloatArray = layout.prior_planner.from_goal(int(cells[node]))[0][cells[1:]]
         return out
 
     def _masked_reason(self, k: int) -> str | None:
         """Why action ``k`` (inside the space) is masked now, or None when it is allowed."""
-        layout = self._require_layout()
-        n = len(layout.object_ids)
+        pair = self._pair()
+        n = pair.num_objects
         if k >= n:
             return (
                 f"action {k} is a padding row: this episode has {n} objects (0..{n - 1}); "
                 "use info['action_mask'] or action_masks()"
             )
         if self._visited[k]:
-            return f"action {k} (object {int(layout.object_ids[k])}) was already visited"
+            return f"action {k} (object {int(pair.object_ids[k])}) was already visited"
         return None
 
-    def _predicted(self, layout: PairWorld) -> FloatArray | None:
-        """(N, 3) predictions for the episode's objects from the variability source (cached)."""
+    def _predicted(
+        self, scene: Scene, key: str, object_ids: NDArray[np.int64]
+    ) -> FloatArray | None:
+        """(N, 3) predictions for prior scan ``key``'s objects ``object_ids`` (cached per scan)."""
         if self._variability_source is None:
             return None
-        key = layout.prior_id
         if key not in self._variability_cache:
             try:
-                ids, probs = self._variability_source(layout.scene.scan(key))
+                ids, probs = self._variability_source(scene.scan(key))
             except KeyError as exc:  # a table without this scan
                 raise EpisodeError(f"scan {key}: {exc.args[0] if exc.args else exc}") from None
             ids = np.asarray(ids, dtype=np.int64)
@@ -532,10 +606,10 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
             order = np.argsort(ids)
             self._variability_cache[key] = (ids[order], probs[order])
         ids, probs = self._variability_cache[key]
-        pos = np.searchsorted(ids, layout.object_ids)
+        pos = np.searchsorted(ids, object_ids)
         pos = np.minimum(pos, len(ids) - 1) if len(ids) else pos
-        if len(ids) == 0 or not np.array_equal(ids[pos], layout.object_ids):
-            missing = sorted(set(layout.object_ids.tolist()) - set(ids.tolist()))
+        if len(ids) == 0 or not np.array_equal(ids[pos], object_ids):
+            missing = sorted(set(object_ids.tolist()) - set(ids.tolist()))
             raise EpisodeError(
                 f"scan {key}: the variability source has no prediction for objects {missing[:5]}"
             )
@@ -543,9 +617,9 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         return out
 
     def _obs(self) -> Any:
-        layout = self._require_layout()
+        assert self._objects is not None  # set by reset
         return self._observations.build(
-            layout,
+            self._objects,
             self._visited,
             self._observed,
             self._detected,
@@ -553,6 +627,7 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
             self._n_required - self._found,
             self._total_distance,
             self._variability,
+            self._pose,
         )
 
     # -- pickling -------------------------------------------------------------------------------
@@ -564,6 +639,7 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
 
 
 __all__ = [
+    "BACKENDS",
     "COORD_LIMIT",
     "DISTANCE_LIMIT",
     "ENV_ID",

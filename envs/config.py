@@ -59,6 +59,12 @@ class EnvConfig:
             ``mesh.refined.v2.obj`` (real 3RScan), render it behind the objects (slow to build:
             a real mesh has ~100k faces; it is never sensed and never collides).
         cache_size: built episodes (worlds, grids) kept per env for repeated pairs.
+        start_poses: how many start poses each pair has (cells of free space and yaws drawn
+            once per pair from its ids, :func:`vsg_sim.envs.pair_world.pair_start_poses`);
+            a reset draws one uniformly. Finite so that every drive of an episode starts
+            from one of finitely many rest poses, which the table-driven backend precomputes.
+        table_cache_size: pairs whose tables the ``"tables"`` backend keeps (LRU; about
+            1-3 MB per pair at the default ``max_objects``, :mod:`vsg_sim.envs.tables`).
         observation: ``"dict"`` (default): a ``Dict`` of padded per-object arrays;
             ``"flat"``: one float32 vector (``M`` rows of per-object features, then globals;
             layout in :mod:`vsg_sim.envs.observation`) for MLP policies.
@@ -79,6 +85,8 @@ class EnvConfig:
     pair: tuple[str, str] | None = None
     backdrop: bool = False
     cache_size: int = 8
+    start_poses: int = 8
+    table_cache_size: int = 64
     observation: Literal["dict", "flat"] = "dict"
     world: WorldConfig = field(default_factory=WorldConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
@@ -134,6 +142,10 @@ class EnvConfig:
             raise ValueError(f"EnvConfig.pair must be (prior_id, realised_id), got {self.pair!r}")
         if not (isinstance(self.cache_size, int) and self.cache_size >= 0):
             raise ValueError(f"EnvConfig.cache_size must be an int >= 0, got {self.cache_size!r}")
+        for name in ("start_poses", "table_cache_size"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not (isinstance(v, int) and v >= 1):
+                raise ValueError(f"EnvConfig.{name} must be an int >= 1, got {v!r}")
         if abs(self.sensor.epsilon - self.labels.epsilon) > 1e-12:
             raise ValueError(
                 f"EnvConfig: sensor epsilon {self.sensor.epsilon} differs from the labels' "

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import os
 from collections import OrderedDict
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, Protocol, TypeVar
 
 import numpy as np
 import trimesh
@@ -28,6 +28,20 @@ from vsg_sim.envs.world import load_backdrop
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 PairKey = tuple[str, str, str]  # (scene id, prior id, realised id)
+
+
+class EpisodePair(Protocol):
+    """What a reset needs of a built pair (a PairWorld, or its precomputed tables)."""
+
+    @property
+    def prior_id(self) -> str: ...
+    @property
+    def realised_id(self) -> str: ...
+    @property
+    def true_changed(self) -> BoolArray: ...
+
+
+P = TypeVar("P", bound=EpisodePair)
 
 
 @lru_cache(maxsize=4)
@@ -208,7 +222,8 @@ class EpisodeSource:
         return rows, changed[rows]
 
     # -- worlds ----------------------------------------------------------------------------------
-    def _build(self, scene: Scene, prior_id: str, realised_id: str) -> PairWorld:
+    def build(self, scene: Scene, prior_id: str, realised_id: str) -> PairWorld:
+        """The pair's world, built now (never cached here)."""
         cfg = self.config
         rows, true_changed = self.true_changes(scene, prior_id, realised_id)
         t = pair_transform(
@@ -243,7 +258,7 @@ class EpisodeSource:
         if hit is not None:
             self._cache.move_to_end(key)
             return hit
-        layout = self._build(scene, prior_id, realised_id)
+        layout = self.build(scene, prior_id, realised_id)
         if self.config.cache_size:
             self._cache[key] = layout
             while len(self._cache) > self.config.cache_size:
@@ -251,9 +266,17 @@ class EpisodeSource:
         return layout
 
     def choose(
-        self, options: Mapping[str, Any], n: int | None, rng: np.random.Generator
-    ) -> PairWorld:
-        """The pair of a reset: ``options["pair"]`` / ``["scene_id"]`` or one drawn with ``rng``."""
+        self,
+        options: Mapping[str, Any],
+        n: int | None,
+        rng: np.random.Generator,
+        get: Callable[[Scene, str, str], P] | None = None,
+    ) -> P:
+        """The pair of a reset: ``options["pair"]`` / ``["scene_id"]`` or one drawn with ``rng``.
+
+        ``get(scene, prior_id, realised_id)`` makes what the episode runs on (default
+        :meth:`world_for`; the tables backend passes its table cache's lookup)."""
+        fetch: Callable[[Scene, str, str], Any] = self.world_for if get is None else get
         ds = self.dataset
         pair = options.get("pair", self.config.pair)
         scene_id = options.get("scene_id", self.config.scene_id)
@@ -266,7 +289,8 @@ class EpisodeSource:
                 )
             if scene_id is not None and scene_id != scene.scene_id:
                 raise EpisodeError(f"pair {pair} belongs to scene {scene.scene_id}, not {scene_id}")
-            return self._checked(self.world_for(scene, prior_id, realised_id), n)
+            out: P = self._checked(fetch(scene, prior_id, realised_id), n)
+            return out
         if scene_id is not None:
             scenes: tuple[Scene, ...] = (ds.scene(str(scene_id)),)
         else:
@@ -291,7 +315,8 @@ class EpisodeSource:
                     too_few += 1
                     continue
                 try:
-                    return self.world_for(scene, prior_id, realised_id)
+                    built: P = fetch(scene, prior_id, realised_id)
+                    return built
                 except EpisodeError as exc:  # e.g. no room for the base: draw another pair
                     kind = type(exc).__name__  # one example message per kind of failure
                     self._unusable[key] = (kind, str(exc))
@@ -308,7 +333,7 @@ class EpisodeSource:
         )
 
     @staticmethod
-    def _checked(layout: PairWorld, n: int | None) -> PairWorld:
+    def _checked(layout: P, n: int | None) -> P:
         k = int(layout.true_changed.sum())
         if n is not None and n > k:
             raise EpisodeError(
@@ -322,4 +347,10 @@ class EpisodeSource:
         return layout
 
 
-__all__ = ["EpisodeSource", "MissingTransformError", "default_dataset_root", "pair_transform"]
+__all__ = [
+    "EpisodePair",
+    "EpisodeSource",
+    "MissingTransformError",
+    "default_dataset_root",
+    "pair_transform",
+]

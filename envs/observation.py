@@ -94,6 +94,32 @@ class VariabilityTable:
         return len(self.table)
 
 
+@dataclass(frozen=True)
+class EpisodeObjects:
+    """The prior-map arrays of a pair's ``N`` inspectable objects that observations show.
+
+    Attributes:
+        centroids, extents: (N, 3) prior boxes (m).
+        class_ids: (N,) taxonomy class index.
+        has_state: (N,) the prior object carries a state.
+    """
+
+    centroids: FloatArray
+    extents: FloatArray
+    class_ids: IntArray
+    has_state: BoolArray
+
+    @staticmethod
+    def of(layout: PairWorld) -> EpisodeObjects:
+        rows = layout.prior_rows
+        return EpisodeObjects(
+            centroids=layout.prior.centroids[rows].copy(),
+            extents=layout.prior.extents[rows].copy(),
+            class_ids=layout.prior.class_ids[rows].copy(),
+            has_state=np.array([bool(layout.prior.states[r]) for r in rows], dtype=bool),
+        )
+
+
 def flat_feature_names(with_variability: bool) -> tuple[str, ...]:
     """Names of the ``F`` per-object columns of the flat variant, in order."""
     groups = tuple(f"group_{g}" for g in range(NUM_GROUPS))
@@ -207,7 +233,7 @@ class ObservationBuilder:
 
     def build(
         self,
-        layout: PairWorld,
+        objects: EpisodeObjects,
         visited: BoolArray,
         observed: BoolArray,
         detected: BoolArray,
@@ -215,27 +241,28 @@ class ObservationBuilder:
         changes_to_find: int,
         total_distance: float,
         variability: FloatArray | None,
+        pose: FloatArray,
     ) -> dict[str, np.ndarray] | NDArray[np.float32]:
         """Fresh arrays (never shared buffers: vector envs and check_env keep them).
 
         Args:
+            objects: the pair's ``N`` objects.
             visited, observed, detected: (max_objects,) bool task state.
             distances: (N,) driving distances from the robot's last stop (m, inf: unreachable).
             changes_to_find: changes still to detect.
             total_distance: metres driven so far.
             variability: (N, 3) predicted probabilities, or None.
+            pose: (3,) the base's x, y, yaw.
         """
         m = self.max_objects
-        n = layout.num_objects
-        rows = layout.prior_rows
-        class_ids = layout.prior.class_ids[rows]
+        n = len(objects.class_ids)
+        class_ids = objects.class_ids
         remaining = np.array([max(changes_to_find, 0)], np.float32)
         if self.variant == "flat":
-            has_state = np.array([bool(layout.prior.states[r]) for r in rows], dtype=bool)
             feats = flat_object_features(
                 m,
                 class_ids,
-                has_state,
+                objects.has_state,
                 visited[:n],
                 detected[:n],
                 distances,
@@ -248,13 +275,13 @@ class ObservationBuilder:
         classes = np.zeros(m, np.int64)
         valid = np.zeros(m, np.int8)
         dist = np.zeros(m, np.float32)
-        centroids[:n] = layout.prior.centroids[rows]
-        extents[:n] = layout.prior.extents[rows]
+        centroids[:n] = objects.centroids
+        extents[:n] = objects.extents
         classes[:n] = class_ids
         valid[:n] = 1
         dist[:n] = capped_distances(distances)
-        pose = layout.base.pose().astype(np.float32)
-        pose[2] = np.clip(pose[2], -math.pi, math.pi)
+        pose32 = np.asarray(pose, dtype=np.float64).astype(np.float32)
+        pose32[2] = np.clip(pose32[2], -math.pi, math.pi)
         out: dict[str, np.ndarray] = {
             "centroids": centroids.ravel(),
             "extents": extents.ravel(),
@@ -265,7 +292,7 @@ class ObservationBuilder:
             "detected": detected.astype(np.int8),
             "object_distances": dist,
             "changes_to_find": remaining,
-            "robot_pose": pose,
+            "robot_pose": pose32,
             "distance": np.array([total_distance], np.float32),
         }
         if self.with_variability:
@@ -280,6 +307,7 @@ __all__ = [
     "FLAT_BASE_FEATURES",
     "NUM_GROUPS",
     "ClassTables",
+    "EpisodeObjects",
     "ObservationBuilder",
     "VariabilitySource",
     "VariabilityTable",

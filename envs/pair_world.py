@@ -4,12 +4,22 @@ dm_control's split: this module answers *where* (viewpoints, reachable goals, dr
 path, what the sensor sees from a point); :mod:`vsg_sim.envs.change_detection` decides *what it means*
 (reward, termination, what counts as found). A :class:`PairWorld` is built once per pair and
 reused by the env's episode cache when the pair comes again.
+
+Every drive starts from a *rest pose* and ends in one (:meth:`PairWorld.move`): the simulation
+is reset to the base at rest there, the base drives, then it settles on the centre of the cell
+it stopped in, turned towards the object it inspects. A drive is therefore a function of (rest
+pose, target) alone, never of the episode's history: what makes the table-driven backend
+(:mod:`vsg_sim.envs.tables`) exact. Start poses are finitely many per pair
+(:func:`pair_start_poses`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+import zlib
+from dataclasses import dataclass, field, replace
 
+import mujoco
 import numpy as np
 import trimesh
 from numpy.typing import NDArray
@@ -52,6 +62,7 @@ class PairWorld:
     prior_planner: GridPlanner
     real_planner: GridPlanner
     start_cells: NDArray[np.int64]  # free in both grids, in the realised grid's largest component
+    start_poses: FloatArray  # (S, 3) x, y, yaw: the rest poses episodes start from
     viewpoints: dict[int, Viewpoint | None] = field(default_factory=dict)
 
     @property
@@ -59,12 +70,12 @@ class PairWorld:
         return len(self.object_ids)
 
     # -- viewpoints (planned on the prior map) ---------------------------------------------------
-    def viewpoint(self, k: int, start_xy: FloatArray, config: EnvConfig) -> Viewpoint | None:
-        """Object ``k``'s viewpoint on the prior map, in the component of ``start_xy`` (cached
-        per pair: the first episode's start decides the component)."""
+    def viewpoint(self, k: int, config: EnvConfig) -> Viewpoint | None:
+        """Object ``k``'s viewpoint on the prior map, in the component of the pair's first start
+        pose (cached per pair; the same whichever episode asks first)."""
         if k not in self.viewpoints:
             planner = self.prior_planner
-            sc = planner.grid.index(*planner.grid.cell_of(start_xy))
+            sc = planner.grid.index(*planner.grid.cell_of(self.start_poses[0, :2]))
             comp = int(planner.labels[sc])
             if comp < 0:
                 comp = planner.largest_component()
@@ -80,10 +91,44 @@ class PairWorld:
             )
         return self.viewpoints[k]
 
-    def inspection_xy(self, k: int, start_xy: FloatArray, config: EnvConfig) -> FloatArray:
+    def inspection_xy(self, k: int, config: EnvConfig) -> FloatArray:
         """(2,) where the base goes to inspect object ``k``: its viewpoint, else its centre."""
-        vp = self.viewpoint(k, start_xy, config)
+        vp = self.viewpoint(k, config)
         return vp.xy if vp is not None else self.prior.centroids[self.prior_rows[k], :2]
+
+    def node_cells(self, start_xy: FloatArray, config: EnvConfig) -> NDArray[np.int64]:
+        """(N + 1,) prior-grid cells of the planning nodes: the start, then each object's
+        viewpoint (the start's cell where an object has none)."""
+        planner = self.prior_planner
+        start = planner.grid.index(*planner.grid.cell_of(start_xy))
+        cells = [start]
+        for k in range(self.num_objects):
+            vp = self.viewpoint(k, config)
+            cells.append(vp.cell if vp is not None else start)
+        return np.array(cells, dtype=np.int64)
+
+    def sensor_origin(self, pose: FloatArray) -> FloatArray:
+        """(3,) where the sensor is when the base rests at (3,) ``pose``."""
+        height = float(self.world.model.site_pos[self.base.site_id, 2]) + float(
+            self.world.model.body_pos[self.base.body_id, 2]
+        )
+        return np.array([float(pose[0]), float(pose[1]), height])
+
+    def detectable_changes(self, start_xy: FloatArray, config: EnvConfig) -> BoolArray:
+        """(N,) object truly changed AND the noise-free sensor at the cell the base reaches
+        for its viewpoint (from ``start_xy``) reports the change (ground truth, for
+        benchmarks and oracles)."""
+        out = np.zeros(self.num_objects, dtype=bool)
+        for k in np.flatnonzero(self.true_changed):
+            xy = self.inspection_xy(int(k), config)
+            # where the base really gets to: moved furniture may wall off the viewpoint
+            goal = self.reachable_goal(start_xy, xy)
+            if goal is None:
+                continue
+            cell_xy = self.real_planner.cell_xy(goal)
+            origin = self.sensor_origin(np.array([cell_xy[0], cell_xy[1], 0.0]))
+            out[k] = self.sensor.read(origin, int(self.prior_rows[k])).true_changed
+        return out
 
     # -- driving (on the realised grid: the base's local obstacle view) --------------------------
     def reachable_goal(self, here: FloatArray, goal_xy: FloatArray) -> int | None:
@@ -106,18 +151,49 @@ class PairWorld:
             goal = near
         return int(goal)
 
-    def drive_to(self, goal_xy: FloatArray) -> DriveResult:
-        """Plan on the realised grid and drive the base there (simulated)."""
+    def rest(self, pose: FloatArray) -> None:
+        """Put the simulation in the state of the base at rest at (3,) ``pose``: every hidden
+        MuJoCo state (velocities, solver warm start, time) reset, so what follows depends on
+        the pose alone."""
+        mujoco.mj_resetData(self.world.model, self.world.data)
+        self.base.set_pose(pose)
+
+    def move(self, pose: FloatArray, k: int, config: EnvConfig) -> tuple[DriveResult, FloatArray]:
+        """Drive from rest pose (3,) ``pose`` to inspect object ``k``; the base settles after.
+
+        Plans on the realised grid (the base's local view of obstacles) to the reachable goal of
+        object ``k``'s inspection point and drives there in simulation. The rest pose after:
+        the goal cell's centre when the drive reached it, else the centre of the free cell
+        nearest to where the base stopped; yaw turned towards the object's prior centre (a
+        turn on the spot: it adds no distance). The returned trajectory (K + 2, 3) is the
+        drive's, then that rest pose; the simulation is left at rest there.
+
+        Returns:
+            (the drive, (3,) the rest pose after it).
+        """
+        self.rest(pose)
         planner = self.real_planner
-        base = self.base
-        here = base.pose()[:2]
-        goal = self.reachable_goal(here, goal_xy)
-        if goal is None:
-            return base.drive(np.zeros((0, 2)))
-        path = planner.path(here, goal)
+        here = np.asarray(pose[:2], dtype=np.float64)
+        goal = self.reachable_goal(here, self.inspection_xy(k, config))
+        path = None if goal is None else planner.path(here, goal)
         if path is None:
-            return base.drive(np.zeros((0, 2)))
-        return base.drive(path[1:] if len(path) > 1 else path)
+            drive = self.base.drive(np.zeros((0, 2)))
+        else:
+            drive = self.base.drive(path[1:] if len(path) > 1 else path)
+        end = drive.trajectory[-1, :2]
+        if drive.reached and goal is not None and path is not None:
+            cell = goal
+        else:
+            comp = int(planner.labels[planner.grid.index(*planner.grid.cell_of(here))])
+            near = planner.nearest_free(end, comp if comp >= 0 else None)
+            cell = near if near is not None else planner.grid.index(*planner.grid.cell_of(end))
+        xy = planner.cell_xy(int(cell))
+        target = self.prior.centroids[self.prior_rows[k], :2]
+        yaw = math.atan2(float(target[1] - xy[1]), float(target[0] - xy[0]))
+        stop = np.array([xy[0], xy[1], yaw], dtype=np.float64)
+        self.base.set_pose(stop)
+        traj = np.concatenate([drive.trajectory, stop[None, :]])
+        return replace(drive, trajectory=traj), stop
 
 
 def build_pair_world(
@@ -158,6 +234,9 @@ def build_pair_world(
     start_cells = np.flatnonzero(both)
     if len(start_cells) == 0:
         start_cells = np.flatnonzero(real_planner.labels == comp)
+    starts = pair_start_poses(
+        real_planner, start_cells, cfg.start_poses, scene.scene_id, prior_id, realised_id
+    )
     world = build_world(real, bounds, cfg.world, cfg.robot, np.zeros(3), backdrop)
     base = Base(world.model, world.data, cfg.robot)
     belief = build_world(as_boxes(prior), bounds, cfg.world)
@@ -180,7 +259,31 @@ def build_pair_world(
         prior_planner=prior_planner,
         real_planner=real_planner,
         start_cells=start_cells,
+        start_poses=starts,
     )
 
 
-__all__ = ["PairWorld", "build_pair_world"]
+def pair_start_poses(
+    planner: GridPlanner,
+    start_cells: NDArray[np.int64],
+    count: int,
+    scene_id: str,
+    prior_id: str,
+    realised_id: str,
+) -> FloatArray:
+    """(S, 3) the pair's start poses: ``S = min(count, len(start_cells))`` distinct cells of
+    ``start_cells`` (their centres) and uniform yaws, drawn from a generator seeded by the
+    pair's ids (CRC32: the same in every process and run), so that every env sees the same."""
+    key = f"{scene_id}/{prior_id}/{realised_id}".encode()
+    rng = np.random.default_rng(zlib.crc32(key))
+    n = min(count, len(start_cells))
+    cells = rng.choice(start_cells, size=n, replace=False)
+    yaws = rng.uniform(-math.pi, math.pi, size=n)
+    out = np.zeros((n, 3))
+    for i, c in enumerate(cells):
+        out[i, :2] = planner.cell_xy(int(c))
+    out[:, 2] = yaws
+    return out
+
+
+__all__ = ["PairWorld", "build_pair_world", "pair_start_poses"]

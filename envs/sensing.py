@@ -26,7 +26,7 @@ Two layers, as in dm_control's split of physics from task logic:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -241,10 +241,13 @@ class ChangeSensor:
     def sense(
         self, origin: FloatArray, row: int, rng: np.random.Generator | None = None
     ) -> Reading:
-        """Sense prior object ``row`` from (3,) sensor position ``origin``.
+        """Sense prior object ``row`` from (3,) sensor position ``origin``: :meth:`read`, then
+        :func:`apply_noise` (``rng`` draws the noise; required when the rates are non-zero)."""
+        return apply_noise(self.read(origin, row), self.config, rng)
 
-        ``rng`` draws the noise; it is required when the config has non-zero noise rates.
-        """
+    def read(self, origin: FloatArray, row: int) -> Reading:
+        """The noise-free reading of prior object ``row`` from (3,) ``origin`` (physics only:
+        the table-driven env precomputes these and draws the noise at step time)."""
         cfg, p = self.config, self.prior
         iid = int(p.instance_ids[row])
         real = int(self.realised_row[row])
@@ -275,17 +278,6 @@ class ChangeSensor:
             state_changed = bool(s_prior) and bool(s_real) and s_prior != s_real
         missing = observed and not present
         true_changed = observed and (missing or moved or state_changed)
-        changed = true_changed
-        if observed and cfg.noisy:
-            if rng is None:
-                raise ValueError(
-                    "ChangeSensor.sense: a noisy sensor needs an rng (numpy Generator)"
-                )
-            u = float(rng.random())
-            if true_changed and u < cfg.false_negative_rate:
-                changed = False
-            elif not true_changed and u < cfg.false_positive_rate:
-                changed = True
         return Reading(
             instance_id=iid,
             observed=observed,
@@ -293,10 +285,32 @@ class ChangeSensor:
             moved=moved,
             state_changed=state_changed,
             missing=missing,
-            changed=changed,
+            changed=true_changed,
             true_changed=true_changed,
             displacement=displacement,
             rays_seen=seen,
             rays_blocked=blocked,
             rays_empty=empty,
         )
+
+
+def noise_flip(
+    observed: bool, true_changed: bool, config: SensorConfig, rng: np.random.Generator | None
+) -> bool:
+    """The reported decision of one reading: one uniform draw from ``rng`` when the reading
+    was observed and the sensor is noisy (no draw otherwise: the draw order is part of an
+    episode, and both env backends follow it)."""
+    if not (observed and config.noisy):
+        return true_changed
+    if rng is None:
+        raise ValueError("ChangeSensor.sense: a noisy sensor needs an rng (numpy Generator)")
+    u = float(rng.random())
+    if true_changed:
+        return not u < config.false_negative_rate
+    return u < config.false_positive_rate
+
+
+def apply_noise(reading: Reading, config: SensorConfig, rng: np.random.Generator | None) -> Reading:
+    """``reading`` with its reported ``changed`` after the noise model (see :func:`noise_flip`)."""
+    changed = noise_flip(reading.observed, reading.true_changed, config, rng)
+    return reading if changed == reading.changed else replace(reading, changed=changed)
