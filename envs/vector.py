@@ -1,11 +1,15 @@
-"""Vector envs of ``VSGChangeDetection-v0`` that expose the action masks.
+"""Vector envs of ``VSGChangeDetection-v0`` that expose the action masks (the one place
+that chooses between them).
 
-``gymnasium.make_vec("VSGChangeDetection-v0", num_envs)`` uses the registered
-``vector_entry_point`` :func:`vsg_sim.rl.factory.make_vector_env`, which computes the model's
-predictions once (a :class:`~vsg_sim.envs.observation.VariabilityTable`) and calls
-:func:`make_vector_env` here: a :class:`MaskedVectorEnv` around Gymnasium's ``SyncVectorEnv``
-(``vector_mode="async"``: ``AsyncVectorEnv``, one spawned process per env), with Gymnasium
-1.x autoreset (``NEXT_STEP`` by default: the step after an episode ended returns the reset
+``gymnasium.make_vec("VSGChangeDetection-v0", num_envs)`` (or with
+``vectorization_mode="vector_entry_point"``) uses the registered ``vector_entry_point``
+:func:`vsg_sim.rl.factory.make_vector_env`, which computes the model's predictions once (a
+:class:`~vsg_sim.envs.observation.VariabilityTable`) and calls :func:`make_vector_env` here.
+``vector_mode="batched"`` (default): a :class:`~vsg_sim.envs.batched.BatchedVectorEnv`, every
+sub-episode in one process on the tables backend, stepped as arrays (its own
+:meth:`~vsg_sim.envs.batched.BatchedVectorEnv.action_masks`). ``"sync"`` / ``"async"``: a
+:class:`MaskedVectorEnv` around Gymnasium's ``SyncVectorEnv`` / ``AsyncVectorEnv`` (one spawned
+process per env) of full envs (either ``backend``), with Gymnasium 1.x autoreset (``NEXT_STEP`` by default: the step after an episode ended returns the reset
 observation and reward 0, and ignores its action). It adds :meth:`~MaskedVectorEnv.action_masks`
 ((num_envs, M) bool, what sb3-contrib's ``get_action_masks`` and ``is_masking_supported`` look
 for). The explicit ``vectorization_mode="sync"`` / ``"async"`` of ``make_vec`` give Gymnasium's
@@ -21,6 +25,8 @@ import gymnasium
 import numpy as np
 from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv, VectorEnv, VectorWrapper
 from numpy.typing import NDArray
+
+from vsg_sim.envs.batched import BatchedVectorEnv
 
 BoolArray = NDArray[np.bool_]
 
@@ -71,16 +77,19 @@ class MaskedVectorEnv(VectorWrapper):
 
 def make_vector_env(
     num_envs: int = 1,
-    vector_mode: Literal["sync", "async"] = "sync",
+    vector_mode: Literal["batched", "sync", "async"] = "batched",
     autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
     max_episode_steps: int | None = None,
     context: str = "spawn",
     **env_kwargs: Any,
-) -> MaskedVectorEnv:
-    """``num_envs`` copies of ``VSGChangeDetection-v0`` (each made with ``env_kwargs``).
+) -> MaskedVectorEnv | BatchedVectorEnv:
+    """``num_envs`` episodes of ``VSGChangeDetection-v0`` (each env made with ``env_kwargs``).
 
     Args:
-        vector_mode: ``"sync"`` (one process) or ``"async"`` (one worker process per env).
+        vector_mode: ``"batched"`` (default: arrays in one process, tables backend),
+            ``"sync"`` (full envs in one process) or ``"async"`` (one worker process per env;
+            it scales on 2 cores only when a worker's step is long against the pipe's round
+            trip, as MuJoCo steps are, not table lookups).
         autoreset_mode: Gymnasium's autoreset mode (default ``NEXT_STEP``).
         max_episode_steps: passed to each ``gymnasium.make`` (the spec's when None).
         context: the multiprocessing start method of async workers. ``"spawn"`` (default):
@@ -91,8 +100,13 @@ def make_vector_env(
 
     if not (isinstance(num_envs, int) and num_envs >= 1):
         raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
-    if vector_mode not in ("sync", "async"):
-        raise ValueError(f"vector_mode must be 'sync' or 'async', got {vector_mode!r}")
+    if vector_mode not in ("batched", "sync", "async"):
+        raise ValueError(f"vector_mode must be 'batched', 'sync' or 'async', got {vector_mode!r}")
+    if vector_mode == "batched":
+        if max_episode_steps is not None and "max_steps" not in env_kwargs:
+            # the spec's time limit (make_vec passes it): the single env's TimeLimit wrapper
+            env_kwargs = {**env_kwargs, "max_steps": max_episode_steps}
+        return BatchedVectorEnv(num_envs, autoreset_mode=autoreset_mode, **env_kwargs)
     fns = [_EnvFactory(ENV_ID, max_episode_steps, env_kwargs) for _ in range(num_envs)]
     if vector_mode == "sync":
         return MaskedVectorEnv(SyncVectorEnv(fns, autoreset_mode=autoreset_mode))

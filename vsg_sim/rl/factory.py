@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from vsg_sim.data.scene import Scan
 from vsg_sim.envs import vector as envs_vector
+from vsg_sim.envs.batched import BatchedVectorEnv
 from vsg_sim.envs.change_detection import VSGChangeDetectionEnv
 from vsg_sim.envs.observation import VariabilitySource, VariabilityTable
 from vsg_sim.envs.vector import MaskedVectorEnv
@@ -109,7 +110,7 @@ def make_vector_env(
     num_envs: int = 1,
     variability: str | Path | VariabilitySource | None = DEFAULT,
     **kwargs: Any,
-) -> MaskedVectorEnv:
+) -> MaskedVectorEnv | BatchedVectorEnv:
     """The registered ``vector_entry_point``: :func:`vsg_sim.envs.vector.make_vector_env` whose
     sub-envs observe ``variability``'s predictions, computed once here for the whole split
     (a :class:`~vsg_sim.envs.observation.VariabilityTable`: workers never load the model, and each
