@@ -17,6 +17,15 @@ default episode cache of 8 worlds per env), ``--vector-steps`` steps each. ``--s
 runs only that part; ``--fixed-pair`` runs it on one pair, so that resets come from the cache
 and the figures show the stepping alone. A smoke run: ``--dataset DIR --episodes 1
 --vector-steps 10``.
+
+Then (issue 23, ``--section tables``, in the default run too) the table-driven backend against
+the MuJoCo path in one run, on the pairs of one scene (the seed's first scene): steps/s of
+the MuJoCo path and the tables path on fresh pairs (no cache: every reset builds; for
+tables the build of the pair's tables is included) and on cached pairs, the median reset from
+cached tables, the batched vector env at N = 1, 16, 256 (random masked actions drawn in
+Python included, tables cached), and an async vector of 2 tables-backed envs; each figure the
+median of ``--repeats`` repeats, as ratios to the MuJoCo path, with peak RSS. ``--quick``:
+one repeat, few steps (the smoke test).
 """
 
 from __future__ import annotations
@@ -34,6 +43,7 @@ import gymnasium
 import numpy as np
 
 import vsg_sim.envs
+import vsg_sim.envs.episodes
 from vsg_sim.data.scene import Dataset
 from vsg_sim.envs.change_detection import VSGChangeDetectionEnv
 from vsg_sim.envs.rooms import demo_dataset
@@ -71,11 +81,140 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="throughput part: every episode on the first pair a seeded reset draws, so every "
         "reset after the first is a cache hit (what the throughput is without world building)",
     )
+    ap.add_argument(
+        "--section",
+        choices=("all", "timings", "throughput", "tables"),
+        default="all",
+        help="which part to run (default all)",
+    )
+    ap.add_argument("--repeats", type=int, default=3, help="tables part: repeats (medians)")
+    ap.add_argument("--quick", action="store_true", help="tables part: a smoke-sized run")
     args = ap.parse_args(argv)
-    if not args.skip_timings:
+    if args.section in ("all", "timings") and not args.skip_timings:
         _timings(args)
-    _throughput(args)
+    if args.section in ("all", "throughput"):
+        _throughput(args)
+    if args.section in ("all", "tables"):
+        _tables_section(args)
     return 0
+
+
+def _episodes_rate(
+    env: VSGChangeDetectionEnv, seeds: Sequence[int], rng: np.random.Generator
+) -> tuple[float, list[float]]:
+    """(steps/s over whole episodes, resets included; reset wall times) of ``env``."""
+    steps, resets = 0, []
+    t0 = time.perf_counter()
+    for seed in seeds:
+        r0 = time.perf_counter()
+        env.reset(seed=seed)
+        resets.append(time.perf_counter() - r0)
+        done = False
+        while not done:
+            a = int(rng.choice(np.flatnonzero(env.action_masks())))
+            _, _, term, trunc, _ = env.step(a)
+            done = term or trunc
+            steps += 1
+    return steps / (time.perf_counter() - t0), resets
+
+
+def _batched_rate(venv: Any, steps: int, seed: int) -> float:
+    """Steps/s (sub-env steps) of a vector env with random masked actions drawn in Python."""
+    rng = np.random.default_rng(seed)
+    venv.reset(seed=seed)
+    for _ in range(3):
+        venv.step(_masked_random(venv.action_masks(), rng))
+    done, t0 = 0, time.perf_counter()
+    while done < steps:
+        venv.step(_masked_random(venv.action_masks(), rng))
+        done += venv.num_envs
+    return done / (time.perf_counter() - t0)
+
+
+def _tables_section(args: argparse.Namespace) -> None:
+    """Issue 23: the MuJoCo path, the tables path and the batched env, in one run."""
+    from vsg_sim.envs.batched import BatchedVectorEnv
+
+    dataset = _dataset(args.dataset)
+    if isinstance(dataset, Dataset):
+        raise SystemExit("the tables part needs a folder (vector workers load it): use default")
+    probe = VSGChangeDetectionEnv(dataset, split=args.split, n=args.n)
+    _, info = probe.reset(seed=args.seed)
+    scene = info["scene_id"]
+    kw: dict[str, Any] = {"split": args.split, "n": args.n, "scene_id": scene}
+    repeats = 1 if args.quick else args.repeats
+    episodes = 2 if args.quick else args.episodes
+    steps = 64 if args.quick else args.vector_steps * 20
+    seeds = [args.seed + 1000 + e for e in range(episodes)]
+    rows: dict[str, list[float]] = {}
+
+    def add(label: str, value: float) -> None:
+        rows.setdefault(label, []).append(value)
+
+    warm = VSGChangeDetectionEnv(dataset, backend="tables", table_cache_size=256, **kw)
+    mj_cached = VSGChangeDetectionEnv(dataset, backend="mujoco", cache_size=64, **kw)
+    _episodes_rate(warm, seeds, np.random.default_rng(0))  # builds the scene's tables
+    _episodes_rate(mj_cached, seeds, np.random.default_rng(0))  # and its worlds
+    build = [t.build_seconds for t in warm._table_cache._tables.values()]
+    resets: list[float] = []
+    for rep in range(repeats):
+        rng = np.random.default_rng(rep)
+        fresh_mj = VSGChangeDetectionEnv(dataset, backend="mujoco", cache_size=0, **kw)
+        add("mujoco, fresh pairs", _episodes_rate(fresh_mj, seeds, rng)[0])
+        fresh_tab = VSGChangeDetectionEnv(dataset, backend="tables", table_cache_size=1, **kw)
+        add("tables, fresh pairs", _episodes_rate(fresh_tab, seeds[:2], rng)[0])
+        add("mujoco, cached pairs", _episodes_rate(mj_cached, seeds, rng)[0])
+        rate, r = _episodes_rate(warm, seeds, rng)
+        add("tables, cached pairs", rate)
+        resets += r
+        for num in (1, 16, 256):
+            venv = BatchedVectorEnv(num, dataset=dataset, **kw)
+            venv.host._table_cache = warm._table_cache  # cached pairs: share the built tables
+            add(f"batched N={num}", _batched_rate(venv, max(steps, 4 * num), rep))
+            if num == 256:
+                add("RSS with N=256 (MB)", _rss_mb(os.getpid()))
+            venv.close()
+    venv2 = gymnasium.make_vec(
+        vsg_sim.envs.ENV_ID,
+        2,
+        vector_mode="async",
+        backend="tables",
+        variability=None,
+        dataset=str(Path(dataset or vsg_sim.envs.episodes.default_dataset_root()).resolve()),
+        **kw,
+    )
+    _batched_rate(venv2, 200 if not args.quick else 20, 0)  # warm-up: each worker builds tables
+    for rep in range(repeats):
+        add("async x2 (tables)", _batched_rate(venv2, steps // 4 if not args.quick else 20, rep))
+    venv2.close()
+    base = statistics.median(rows["mujoco, fresh pairs"])
+    base_cached = statistics.median(rows["mujoco, cached pairs"])
+    print(
+        f"tables backend (issue 23): scene {scene}, {len(build)} pairs, n={args.n}, "
+        f"{episodes} episodes per figure, medians of {repeats} repeats; "
+        f"load {os.getloadavg()[0]:.2f}"
+    )
+    print(
+        f"  building a pair's tables: median {statistics.median(build):.2f} s "
+        f"(min {min(build):.2f}, max {max(build):.2f})"
+    )
+    for label, values in rows.items():
+        v = statistics.median(values)
+        if label.startswith("RSS"):
+            print(f"  {label:26s} {v:9.0f}   (budget < 1024 MB)")
+            continue
+        print(
+            f"  {label:26s} {v:9.0f} steps/s   {v / base:8.2f}x mujoco fresh   "
+            f"{v / base_cached:8.2f}x mujoco cached"
+        )
+    print(
+        f"  reset from cached tables   median {1e3 * statistics.median(resets):.3f} ms (target <= 1 ms)"
+    )
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"  peak RSS                   {peak:9.0f} MB")
+    print(
+        "  targets: tables >= 10x mujoco (fresh pairs); batched N=256 >= 100x; N=256 under 1 GB RSS"
+    )
 
 
 def _throughput(args: argparse.Namespace) -> None:
