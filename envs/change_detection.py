@@ -94,7 +94,8 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
     A (prior, realised) pair is drawn uniformly (scene, then ordered pair of its scans) from the
     split, among pairs with at least ``n`` changes (at least one when ``n`` is ``None``) and
     room for the base (a few tiny, cluttered synthetic rooms have no free cell for it). The base
-    starts at rest on a uniformly drawn free cell with a uniform yaw. All randomness comes from
+    starts at rest on one of the pair's ``start_poses`` start poses (free cells, yaws drawn
+    once per pair from its ids), drawn uniformly. All randomness comes from
     ``self.np_random``.
 
     ## Episode End
@@ -117,11 +118,19 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
     takes a :class:`~vsg_sim.envs.observation.VariabilitySource`). ``reset(options=...)`` accepts
     ``dataset_root``, ``scene_id``, ``pair=(prior_id, realised_id)`` and ``n``.
     ``render_mode="rgb_array"`` renders a top-down image (headless: ``MUJOCO_GL=egl``).
+    ``backend="mujoco"`` (default: the reference, renders and records, and the faster on
+    pairs seen once) or ``"tables"`` (every drive and reading of a pair precomputed once,
+    0.3-1.5 s, then lookups: for many episodes on the same pairs; no rendering, a
+    ``render_mode`` with it is a ``ValueError``); both give identical episodes
+    (:mod:`vsg_sim.envs.tables`).
     ``gymnasium.make_vec(..., num_envs)`` gives a vector env with ``action_masks()``
     (:mod:`vsg_sim.envs.vector`).
 
     ## Version History
 
+    * v0 (revised again, issue 23): drives start and end at rest poses (the base settles on
+      its stop cell's centre facing the object it inspected), ``start_poses`` start poses per
+      pair; ``backend="tables"``; ``make_vec`` gives the batched env.
     * v0 (revised, same id): every action of the space is accepted (masked ones are no-op
       steps with a small penalty; ``invalid_action="raise"`` keeps the strict behaviour),
       ``info["action_mask"]``, masks never all False, a step after the end raises, actions
