@@ -95,7 +95,7 @@ def test_make_vec_vector_entry_point_gives_the_batched_env(synthetic_root: Path)
     obs2, _ = again.reset(seed=0)
     for k in obs:  # same seed, same episodes
         np.testing.assert_array_equal(obs[k], obs2[k])
-    o, r, te, tr, info = venv.step(np.argmax(info["action_mask"], axis=1))
+    o, r, _, _, info = venv.step(np.argmax(info["action_mask"], axis=1))
     assert venv.observation_space.contains(o) and r.shape == (4,) and (r <= 0).all()
 
 
