@@ -130,7 +130,14 @@ def test_bench_bad_inputs_tiny(capsys: pytest.CaptureFixture[str]) -> None:
 def test_bench_env_tiny(synthetic_root: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert (
         run_main(
-            "bench_env", "--dataset", synthetic_root, "--episodes", "1", "--vector-steps", "10"
+            "bench_env",
+            "--dataset",
+            synthetic_root,
+            "--episodes",
+            "1",
+            "--vector-steps",
+            "10",
+            "--quick",
         )
         == 0
     )
@@ -139,6 +146,14 @@ def test_bench_env_tiny(synthetic_root: Path, capsys: pytest.CaptureFixture[str]
     for row in ("reset (build world, grids)", "peak RSS", "1 env ", "sync x2", "async x2"):
         assert row in out, row
     assert "RSS of the two async workers" in out
+    for row in (
+        "tables, fresh pairs",
+        "tables, cached pairs",
+        "batched N=256",
+        "async x2 (tables)",
+    ):
+        assert row in out, row
+    assert "reset from cached tables" in out
 
 
 def test_bench_optimal_tiny(capsys: pytest.CaptureFixture[str]) -> None:

@@ -100,9 +100,7 @@ def test_make_vec_vector_entry_point_gives_the_batched_env(synthetic_root: Path)
 
 
 def test_same_step_autoreset_reports_the_final_observation(synthetic_root: Path) -> None:
-    venv = BatchedVectorEnv(
-        2, autoreset_mode=AutoresetMode.SAME_STEP, dataset=synthetic_root, n=1
-    )
+    venv = BatchedVectorEnv(2, autoreset_mode=AutoresetMode.SAME_STEP, dataset=synthetic_root, n=1)
     venv.reset(seed=3)
     for _ in range(60):
         _, _, term, trunc, info = venv.step(np.argmax(venv.action_masks(), axis=1))
