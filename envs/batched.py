@@ -484,6 +484,10 @@ class BatchedVectorEnv(VectorEnv):
             "_invalid_action": yes,
         }
 
+    def get_wrapper_attr(self, name: str) -> Any:
+        """An attribute of this env (sb3-contrib's ``is_masking_supported`` asks this way)."""
+        return getattr(self, name)
+
     def close_extras(self, **kwargs: Any) -> None:
         self.host.close()
 
