@@ -7,6 +7,7 @@ beside it: :mod:`vsg_sim.envs.config` (options), :mod:`vsg_sim.envs.episodes` (d
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import fields, replace
 from pathlib import Path
@@ -94,8 +95,9 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
     A (prior, realised) pair is drawn uniformly (scene, then ordered pair of its scans) from the
     split, among pairs with at least ``n`` changes (at least one when ``n`` is ``None``) and
     room for the base (a few tiny, cluttered synthetic rooms have no free cell for it). The base
-    starts at rest on one of the pair's ``start_poses`` start poses (free cells, yaws drawn
-    once per pair from its ids), drawn uniformly. All randomness comes from
+    starts at rest on a uniformly drawn free cell with a uniform yaw (with
+    ``episodic_drives=True``: on one of the pair's ``start_poses`` start poses, free cells and
+    yaws drawn once per pair from its ids, drawn uniformly). All randomness comes from
     ``self.np_random``.
 
     ## Episode End
@@ -121,16 +123,20 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
     ``backend="mujoco"`` (default: the reference, renders and records, and the faster on
     pairs seen once) or ``"tables"`` (every drive and reading of a pair precomputed once,
     0.3-1.5 s, then lookups: for many episodes on the same pairs; no rendering, a
-    ``render_mode`` with it is a ``ValueError``); both give identical episodes
+    ``render_mode`` with it is a ``ValueError``). ``EnvConfig.episodic_drives`` (default
+    ``False``: the drives carry the simulation on, as always) makes each drive start from
+    rest at one of finitely many poses so that drives and readings can be tabulated; the
+    tables backend forces it on (an explicit ``episodic_drives=False`` with it is a
+    ``ValueError``), and with it both backends give identical episodes
     (:mod:`vsg_sim.envs.tables`).
     ``gymnasium.make_vec(..., num_envs)`` gives a vector env with ``action_masks()``
     (:mod:`vsg_sim.envs.vector`).
 
     ## Version History
 
-    * v0 (revised again, issue 23): drives start and end at rest poses (the base settles on
-      its stop cell's centre facing the object it inspected), ``start_poses`` start poses per
-      pair; ``backend="tables"``; ``make_vec`` gives the batched env.
+    * v0 (issue 23, default episodes unchanged): opt-in ``episodic_drives`` (drives start
+      and end at rest poses, ``start_poses`` start poses per pair); ``backend="tables"``;
+      ``make_vec`` gives the batched env.
     * v0 (revised, same id): every action of the space is accepted (masked ones are no-op
       steps with a small penalty; ``invalid_action="raise"`` keeps the strict behaviour),
       ``info["action_mask"]``, masks never all False, a step after the end raises, actions
@@ -160,6 +166,7 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
                 f"render_mode={render_mode!r} needs backend='mujoco': the tables backend keeps "
                 "no MuJoCo world to render (pass backend='mujoco' to render or record)"
             )
+        raw_config = config
         if config is None:
             config = EnvConfig()
         elif isinstance(config, Mapping):
@@ -176,6 +183,18 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
                     f"unknown VSGChangeDetectionEnv options {bad}; known: {sorted(known)}"
                 )
             config = replace(config, **overrides)
+        if backend == "tables" and not config.episodic_drives:
+            explicit = overrides.get("episodic_drives", None)
+            if explicit is None and isinstance(raw_config, Mapping):
+                explicit = raw_config.get("episodic_drives", None)
+            if explicit is False:
+                raise ValueError(
+                    "backend='tables' needs episodic_drives=True (its tables are the drives "
+                    "from finitely many rest poses): leave episodic_drives unset or use "
+                    "backend='mujoco'"
+                )
+            # the tables backend always runs episodic drives (documented in EnvConfig)
+            config = replace(config, episodic_drives=True)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if variability is not None and not callable(variability):
@@ -199,7 +218,8 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         self._objects: EpisodeObjects | None = None
         self._start = 0  # which start pose of the pair
         self._state = 0  # tables backend: the rest pose's state
-        self._pose = np.zeros(3)  # (3,) the rest pose the base is at
+        self._pose = np.zeros(3)  # (3,) the pose the base is at (a rest pose when episodic)
+        self._plan_xy = np.zeros(2)  # mujoco backend: where viewpoints are planned from
         self._renderer: mujoco.Renderer | None = None
         self._renderer_model: mujoco.MjModel | None = None
         self._n_required = 0
@@ -266,15 +286,31 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
             pair_changed, num_starts = layout.true_changed, len(layout.start_poses)
         self._objects_of = self._tables if self._tables is not None else self._layout
         self._n_required = int(pair_changed.sum()) if n is None else int(n)
-        # the base starts at rest on one of the pair's start poses
-        self._start = int(self.np_random.integers(num_starts))
-        self._state = self._start
-        if self._tables is not None:
-            self._pose = self._tables.poses[self._start].copy()
+        if not self.config.episodic_drives:
+            # reset the simulation and place the base on a random free cell (the default)
+            layout = self._require_layout()
+            w = layout.world
+            mujoco.mj_resetData(w.model, w.data)
+            cell = int(layout.start_cells[int(self.np_random.integers(len(layout.start_cells)))])
+            xy = layout.real_planner.cell_xy(cell)
+            yaw = float(self.np_random.uniform(-math.pi, math.pi))
+            layout.base.set_pose(np.array([xy[0], xy[1], yaw]))
+            self._start = 0
+            self._start_xy = xy.copy()
+            self._plan_xy = self._start_xy
+            self._pose = layout.base.pose()
         else:
-            self._pose = self._require_layout().start_poses[self._start].copy()
-            self._require_layout().rest(self._pose)
-        self._start_xy = self._pose[:2].copy()
+            # episodic drives: the base starts at rest on one of the pair's start poses
+            self._start = int(self.np_random.integers(num_starts))
+            self._state = self._start
+            if self._tables is not None:
+                self._pose = self._tables.poses[self._start].copy()
+            else:
+                layout = self._require_layout()
+                self._pose = layout.start_poses[self._start].copy()
+                layout.rest(self._pose)
+                self._plan_xy = layout.plan_xy()
+            self._start_xy = self._pose[:2].copy()
         m = self.config.max_objects
         self._visited = np.zeros(m, dtype=bool)
         self._observed = np.zeros(m, dtype=bool)
@@ -316,10 +352,11 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         return pair
 
     def _move(self, k: int) -> tuple[float, int, float, bool, FloatArray, FloatArray]:
-        """Drive to inspect object ``k`` from the current rest pose (either backend).
+        """Drive to inspect object ``k`` (either backend; with ``episodic_drives`` from the
+        current rest pose, else on from where the base is).
 
-        Returns (metres, physics steps, simulated seconds, reached, (K + 2, 3) trajectory,
-        (3,) the rest pose after)."""
+        Returns (metres, physics steps, simulated seconds, reached, (K, 3) trajectory (with
+        ``episodic_drives``: (K + 2, 3), ending with the rest pose), (3,) the pose after)."""
         if self._tables is not None:
             t, i = self._tables, self._state
             ns = int(t.next_state[i, k])
@@ -332,7 +369,12 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
                 t.trajectory(i, k),
                 t.poses[ns].copy(),
             )
-        drive, stop = self._require_layout().move(self._pose, k, self.config)
+        layout = self._require_layout()
+        if not self.config.episodic_drives:  # the default: drive on from where the base is
+            drive = layout.drive_to(layout.inspection_xy(k, self._start_xy, self.config))
+            stop = layout.base.pose()
+        else:
+            drive, stop = layout.move(self._pose, k, self.config)
         return (
             drive.distance,
             drive.sim_steps,
@@ -411,13 +453,15 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         return out
 
     def _read(self, j: int) -> Reading:
-        """The noise-free reading of object ``j`` from the current rest pose."""
+        """The noise-free reading of object ``j`` from where the base is."""
         if self._tables is not None:
             r = self._tables.readings[self._state, j]
             assert r is not None  # built for every object the sensing mode reads
             reading: Reading = r
             return reading
         layout = self._require_layout()
+        if not self.config.episodic_drives:  # the default: the sensor site where the base is
+            return layout.sensor.read(layout.base.sensor_origin(), int(layout.prior_rows[j]))
         return layout.sensor.read(layout.sensor_origin(self._pose), int(layout.prior_rows[j]))
 
     def _episode_end(self) -> tuple[bool, bool]:
@@ -522,7 +566,7 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         """
         if self._tables is not None:
             return self._tables.detectable[self._start].copy()
-        return self._require_layout().detectable_changes(self._start_xy, self.config)
+        return self._require_layout().detectable_changes(self._start_xy, self._plan_xy, self.config)
 
     def viewpoints(self) -> FloatArray:
         """(N, 2) the x, y each object is inspected from (planned on the prior map)."""
@@ -531,7 +575,7 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         layout = self._require_layout()
         out = np.zeros((layout.num_objects, 2))
         for k in range(layout.num_objects):
-            out[k] = layout.inspection_xy(k, self.config)
+            out[k] = layout.inspection_xy(k, self._plan_xy, self.config)
         return out
 
     def distance_matrix(self) -> FloatArray:
@@ -560,7 +604,7 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
                 self._distances = np.minimum(mat, mat.T)
             else:
                 layout = self._require_layout()
-                cells = layout.node_cells(self._start_xy, self.config)
+                cells = layout.node_cells(self._start_xy, self._plan_xy, self.config)
                 self._distances = layout.prior_planner.distance_matrix(cells)
         return self._distances
 
@@ -574,7 +618,7 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
             return row
         layout = self._require_layout()
         if self._cells is None:
-            self._cells = layout.node_cells(self._start_xy, self.config)
+            self._cells = layout.node_cells(self._start_xy, self._plan_xy, self.config)
         cells = self._cells
         out: FloatArray = layout.prior_planner.from_goal(int(cells[node]))[0][cells[1:]]
         return out

@@ -59,10 +59,22 @@ class EnvConfig:
             ``mesh.refined.v2.obj`` (real 3RScan), render it behind the objects (slow to build:
             a real mesh has ~100k faces; it is never sensed and never collides).
         cache_size: built episodes (worlds, grids) kept per env for repeated pairs.
-        start_poses: how many start poses each pair has (cells of free space and yaws drawn
-            once per pair from its ids, :func:`vsg_sim.envs.pair_world.pair_start_poses`);
-            a reset draws one uniformly. Finite so that every drive of an episode starts
-            from one of finitely many rest poses, which the table-driven backend precomputes.
+        episodic_drives: ``False`` (default): the base starts at rest on a uniformly drawn
+            free cell with a uniform yaw, each drive carries the simulation on from where the
+            last one stopped, and viewpoints are planned from the pair's first episode's start
+            (the env's behaviour before issue 23, which the golden benchmark results pin).
+            ``True`` (opt-in): each drive starts from rest at a finite set of poses so that a
+            pair's drives and readings are a pure function of (pose, target) and can be
+            tabulated: the simulation is reset to the base at rest before each drive, after
+            it the base settles on the centre of its cell turned towards the inspected object
+            (``info["trajectory"]`` ends with that pose), episodes start on one of the pair's
+            ``start_poses`` and viewpoints are planned from the first of them. Required by
+            ``backend="tables"`` and the batched env (both force it on).
+        start_poses: with ``episodic_drives``: how many start poses each pair has (cells of
+            free space and yaws drawn once per pair from its ids,
+            :func:`vsg_sim.envs.pair_world.pair_start_poses`); a reset draws one uniformly.
+            Finite so that every drive of an episode starts from one of finitely many rest
+            poses, which the table-driven backend precomputes. Unused otherwise.
         table_cache_size: pairs whose tables the ``"tables"`` backend keeps (LRU; about
             1-3 MB per pair at the default ``max_objects``, :mod:`vsg_sim.envs.tables`).
         observation: ``"dict"`` (default): a ``Dict`` of padded per-object arrays;
@@ -85,6 +97,7 @@ class EnvConfig:
     pair: tuple[str, str] | None = None
     backdrop: bool = False
     cache_size: int = 8
+    episodic_drives: bool = False
     start_poses: int = 8
     table_cache_size: int = 64
     observation: Literal["dict", "flat"] = "dict"
@@ -142,6 +155,10 @@ class EnvConfig:
             raise ValueError(f"EnvConfig.pair must be (prior_id, realised_id), got {self.pair!r}")
         if not (isinstance(self.cache_size, int) and self.cache_size >= 0):
             raise ValueError(f"EnvConfig.cache_size must be an int >= 0, got {self.cache_size!r}")
+        if not isinstance(self.episodic_drives, bool):
+            raise ValueError(
+                f"EnvConfig.episodic_drives must be a bool, got {self.episodic_drives!r}"
+            )
         for name in ("start_poses", "table_cache_size"):
             v = getattr(self, name)
             if isinstance(v, bool) or not (isinstance(v, int) and v >= 1):

@@ -5,12 +5,15 @@ path, what the sensor sees from a point); :mod:`vsg_sim.envs.change_detection` d
 (reward, termination, what counts as found). A :class:`PairWorld` is built once per pair and
 reused by the env's episode cache when the pair comes again.
 
-Every drive starts from a *rest pose* and ends in one (:meth:`PairWorld.move`): the simulation
-is reset to the base at rest there, the base drives, then it settles on the centre of the cell
-it stopped in, turned towards the object it inspects. A drive is therefore a function of (rest
-pose, target) alone, never of the episode's history: what makes the table-driven backend
-(:mod:`vsg_sim.envs.tables`) exact. Start poses are finitely many per pair
-(:func:`pair_start_poses`).
+Two ways to drive. The default (:meth:`PairWorld.drive_to`): the base drives on from wherever
+the last drive left it, the simulation state carried over. With
+``EnvConfig.episodic_drives`` (:meth:`PairWorld.move`): every drive starts from a *rest pose*
+and ends in one: the simulation is reset to the base at rest there, the base drives, then it
+settles on the centre of the cell it stopped in, turned towards the object it inspects. A
+drive is then a function of (rest pose, target) alone, never of the episode's history: what
+makes the table-driven backend (:mod:`vsg_sim.envs.tables`) exact. Its start poses are
+finitely many per pair (:func:`pair_start_poses`) and its viewpoints are planned from the
+first of them (:meth:`PairWorld.plan_xy`).
 """
 
 from __future__ import annotations
@@ -62,7 +65,7 @@ class PairWorld:
     prior_planner: GridPlanner
     real_planner: GridPlanner
     start_cells: NDArray[np.int64]  # free in both grids, in the realised grid's largest component
-    start_poses: FloatArray  # (S, 3) x, y, yaw: the rest poses episodes start from
+    start_poses: FloatArray  # (S, 3) x, y, yaw: the start poses of episodic drives
     viewpoints: dict[int, Viewpoint | None] = field(default_factory=dict)
 
     @property
@@ -70,12 +73,19 @@ class PairWorld:
         return len(self.object_ids)
 
     # -- viewpoints (planned on the prior map) ---------------------------------------------------
-    def viewpoint(self, k: int, config: EnvConfig) -> Viewpoint | None:
-        """Object ``k``'s viewpoint on the prior map, in the component of the pair's first start
-        pose (cached per pair; the same whichever episode asks first)."""
+    def plan_xy(self) -> FloatArray:
+        """(2,) where episodic drives plan viewpoints from: the pair's first start pose (the
+        same whichever episode asks first)."""
+        out: FloatArray = self.start_poses[0, :2].copy()
+        return out
+
+    def viewpoint(self, k: int, start_xy: FloatArray, config: EnvConfig) -> Viewpoint | None:
+        """Object ``k``'s viewpoint on the prior map, in the component of ``start_xy`` (cached
+        per pair: the first episode's start decides the component; episodic drives pass
+        :meth:`plan_xy`)."""
         if k not in self.viewpoints:
             planner = self.prior_planner
-            sc = planner.grid.index(*planner.grid.cell_of(self.start_poses[0, :2]))
+            sc = planner.grid.index(*planner.grid.cell_of(start_xy))
             comp = int(planner.labels[sc])
             if comp < 0:
                 comp = planner.largest_component()
@@ -91,19 +101,22 @@ class PairWorld:
             )
         return self.viewpoints[k]
 
-    def inspection_xy(self, k: int, config: EnvConfig) -> FloatArray:
+    def inspection_xy(self, k: int, start_xy: FloatArray, config: EnvConfig) -> FloatArray:
         """(2,) where the base goes to inspect object ``k``: its viewpoint, else its centre."""
-        vp = self.viewpoint(k, config)
+        vp = self.viewpoint(k, start_xy, config)
         return vp.xy if vp is not None else self.prior.centroids[self.prior_rows[k], :2]
 
-    def node_cells(self, start_xy: FloatArray, config: EnvConfig) -> NDArray[np.int64]:
-        """(N + 1,) prior-grid cells of the planning nodes: the start, then each object's
-        viewpoint (the start's cell where an object has none)."""
+    def node_cells(
+        self, start_xy: FloatArray, plan_xy: FloatArray, config: EnvConfig
+    ) -> NDArray[np.int64]:
+        """(N + 1,) prior-grid cells of the planning nodes: the start ``start_xy``, then each
+        object's viewpoint (planned from ``plan_xy``; the start's cell where an object has
+        none)."""
         planner = self.prior_planner
         start = planner.grid.index(*planner.grid.cell_of(start_xy))
         cells = [start]
         for k in range(self.num_objects):
-            vp = self.viewpoint(k, config)
+            vp = self.viewpoint(k, plan_xy, config)
             cells.append(vp.cell if vp is not None else start)
         return np.array(cells, dtype=np.int64)
 
@@ -114,13 +127,15 @@ class PairWorld:
         )
         return np.array([float(pose[0]), float(pose[1]), height])
 
-    def detectable_changes(self, start_xy: FloatArray, config: EnvConfig) -> BoolArray:
+    def detectable_changes(
+        self, start_xy: FloatArray, plan_xy: FloatArray, config: EnvConfig
+    ) -> BoolArray:
         """(N,) object truly changed AND the noise-free sensor at the cell the base reaches
-        for its viewpoint (from ``start_xy``) reports the change (ground truth, for
-        benchmarks and oracles)."""
+        for its viewpoint (planned from ``plan_xy``) from ``start_xy`` reports the change
+        (ground truth, for benchmarks and oracles)."""
         out = np.zeros(self.num_objects, dtype=bool)
         for k in np.flatnonzero(self.true_changed):
-            xy = self.inspection_xy(int(k), config)
+            xy = self.inspection_xy(int(k), plan_xy, config)
             # where the base really gets to: moved furniture may wall off the viewpoint
             goal = self.reachable_goal(start_xy, xy)
             if goal is None:
@@ -151,6 +166,20 @@ class PairWorld:
             goal = near
         return int(goal)
 
+    def drive_to(self, goal_xy: FloatArray) -> DriveResult:
+        """Plan on the realised grid and drive the base there from where it is (simulated; the
+        default, non-episodic drive: the simulation state carries over)."""
+        planner = self.real_planner
+        base = self.base
+        here = base.pose()[:2]
+        goal = self.reachable_goal(here, goal_xy)
+        if goal is None:
+            return base.drive(np.zeros((0, 2)))
+        path = planner.path(here, goal)
+        if path is None:
+            return base.drive(np.zeros((0, 2)))
+        return base.drive(path[1:] if len(path) > 1 else path)
+
     def rest(self, pose: FloatArray) -> None:
         """Put the simulation in the state of the base at rest at (3,) ``pose``: every hidden
         MuJoCo state (velocities, solver warm start, time) reset, so what follows depends on
@@ -159,7 +188,8 @@ class PairWorld:
         self.base.set_pose(pose)
 
     def move(self, pose: FloatArray, k: int, config: EnvConfig) -> tuple[DriveResult, FloatArray]:
-        """Drive from rest pose (3,) ``pose`` to inspect object ``k``; the base settles after.
+        """Drive from rest pose (3,) ``pose`` to inspect object ``k``; the base settles after
+        (the episodic drive, ``EnvConfig.episodic_drives``).
 
         Plans on the realised grid (the base's local view of obstacles) to the reachable goal of
         object ``k``'s inspection point and drives there in simulation. The rest pose after:
@@ -174,7 +204,7 @@ class PairWorld:
         self.rest(pose)
         planner = self.real_planner
         here = np.asarray(pose[:2], dtype=np.float64)
-        goal = self.reachable_goal(here, self.inspection_xy(k, config))
+        goal = self.reachable_goal(here, self.inspection_xy(k, self.plan_xy(), config))
         path = None if goal is None else planner.path(here, goal)
         if path is None:
             drive = self.base.drive(np.zeros((0, 2)))

@@ -215,7 +215,9 @@ def build_tables(layout: PairWorld, config: EnvConfig) -> PairTables:
         read_changed=read_changed,
         node_cells=cells,
         node_rows=node_rows,
-        viewpoints=np.array([layout.inspection_xy(k, config) for k in range(n)]).reshape(n, 2),
+        viewpoints=np.array(
+            [layout.inspection_xy(k, layout.plan_xy(), config) for k in range(n)]
+        ).reshape(n, 2),
         detectable=detectable,
         build_seconds=time.perf_counter() - t0,
     )
@@ -229,10 +231,10 @@ def _planning_nodes(layout: PairWorld, config: EnvConfig) -> tuple[IntArray, Flo
     detectable = np.zeros((s_count, n), bool)
     for s in range(s_count):
         start_xy = layout.start_poses[s, :2]
-        cells[s] = layout.node_cells(start_xy, config)
+        cells[s] = layout.node_cells(start_xy, layout.plan_xy(), config)
         for a in range(n + 1):
             node_rows[s, a] = layout.prior_planner.from_goal(int(cells[s, a]))[0][cells[s]]
-        detectable[s] = layout.detectable_changes(start_xy, config)
+        detectable[s] = layout.detectable_changes(start_xy, layout.plan_xy(), config)
     return cells, node_rows, detectable
 
 

@@ -135,11 +135,8 @@ def test_reward_is_minus_the_distance_driven_and_episode_ends(dataset: Dataset) 
         obs, r, term, trunc, info = env.step(a)
         assert r == -(info["distance"] + info["penalty"]) and info["distance"] >= 0
         traj = np.asarray(info["trajectory"])
-        # the drive's ticks, then the rest pose it settles on (a cell centre, < 1 cell away)
-        steps = np.linalg.norm(np.diff(traj[:-1, :2], axis=0), axis=1).sum()
+        steps = np.linalg.norm(np.diff(traj[:, :2], axis=0), axis=1).sum()
         assert info["distance"] == pytest.approx(steps)
-        assert np.linalg.norm(traj[-1, :2] - traj[-2, :2]) < 0.1
-        np.testing.assert_array_equal(traj[-1], env.robot_pose)
         total += info["distance"]
         assert obs["distance"][0] == pytest.approx(total, rel=1e-6)
         assert info["sim_steps"] > 0 or info["distance"] == 0

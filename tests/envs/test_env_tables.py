@@ -1,4 +1,6 @@
-"""The tables backend against the MuJoCo path: the same episodes, bit for bit, on many pairs."""
+"""The tables backend against the MuJoCo path with ``episodic_drives=True``: the same episodes,
+bit for bit, on many pairs (the default MuJoCo path, not episodic, is pinned by the golden
+benchmark results instead)."""
 
 from __future__ import annotations
 
@@ -70,8 +72,9 @@ def test_tables_give_the_mujoco_episodes_on_many_pairs(
     synthetic_root: Path, options: dict[str, Any]
 ) -> None:
     kw = {"n": 3, "table_cache_size": 4, **options}
-    ref = VSGChangeDetectionEnv(synthetic_root, backend="mujoco", **kw)
+    ref = VSGChangeDetectionEnv(synthetic_root, backend="mujoco", episodic_drives=True, **kw)
     tab = VSGChangeDetectionEnv(synthetic_root, backend="tables", **kw)
+    assert tab.config.episodic_drives  # forced on by the tables backend
     pairs, steps = set(), 0
     for seed in range(8 if not options else 4):
         steps += _twin_rollouts(ref, tab, seed)
@@ -82,7 +85,9 @@ def test_tables_give_the_mujoco_episodes_on_many_pairs(
 
 def test_cached_tables_replay_the_same_pair_and_reset_fast(dataset: Dataset) -> None:
     pair = ("demo0-r1", "demo0-r2")
-    ref = VSGChangeDetectionEnv(dataset, backend="mujoco", pair=pair, max_objects=24)
+    ref = VSGChangeDetectionEnv(
+        dataset, backend="mujoco", pair=pair, max_objects=24, episodic_drives=True
+    )
     tab = VSGChangeDetectionEnv(dataset, backend="tables", pair=pair, max_objects=24)
     for seed in range(5):  # every start pose of the pair in turn, from one table
         _twin_rollouts(ref, tab, seed)
@@ -103,6 +108,24 @@ def test_bad_backend_and_rendering_on_tables_raise_naming_the_argument(dataset: 
         VSGChangeDetectionEnv(dataset, backend="tables", render_mode="rgb_array")
     with pytest.raises(ValueError, match="start_poses"):
         VSGChangeDetectionEnv(dataset, start_poses=0)
+    with pytest.raises(ValueError, match="needs episodic_drives=True"):
+        VSGChangeDetectionEnv(dataset, backend="tables", episodic_drives=False)
+    with pytest.raises(ValueError, match="needs episodic_drives=True"):
+        VSGChangeDetectionEnv(dataset, config={"episodic_drives": False}, backend="tables")
+    with pytest.raises(ValueError, match="episodic_drives must be a bool"):
+        VSGChangeDetectionEnv(dataset, episodic_drives=1)
+
+
+def test_default_mujoco_path_is_not_episodic(dataset: Dataset) -> None:
+    """Without the opt-in the base drives on from where it stopped: no rest-pose row."""
+    env = VSGChangeDetectionEnv(dataset, max_objects=24)
+    assert not env.config.episodic_drives
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(int(np.flatnonzero(env.action_masks())[0]))
+    traj = np.asarray(info["trajectory"])
+    steps = np.linalg.norm(np.diff(traj[:, :2], axis=0), axis=1).sum()
+    assert info["distance"] == pytest.approx(steps)
+    np.testing.assert_array_equal(env.robot_pose, env._require_layout().base.pose())
 
 
 def test_table_cache_is_bounded(dataset: Dataset) -> None:
