@@ -20,12 +20,14 @@ and the figures show the stepping alone. A smoke run: ``--dataset DIR --episodes
 
 Then (issue 23, ``--section tables``, in the default run too) the table-driven backend against
 the MuJoCo path in one run, on the pairs of one scene (the seed's first scene): steps/s of
-the MuJoCo path and the tables path on fresh pairs (no cache: every reset builds; for
-tables the build of the pair's tables is included) and on cached pairs, the median reset from
-cached tables, the batched vector env at N = 1, 16, 256 (random masked actions drawn in
-Python included, tables cached), and an async vector of 2 tables-backed envs; each figure the
-median of ``--repeats`` repeats, as ratios to the MuJoCo path, with peak RSS. ``--quick``:
-one repeat, few steps (the smoke test).
+the MuJoCo path with ``episodic_drives=True`` (the tables' reference: the same episodes) and
+the tables path on fresh pairs (no cache: every reset builds; for tables the build of the
+pair's tables is included) and on cached pairs, the default MuJoCo path (not episodic) on
+fresh pairs for comparison, the median reset from cached tables, the batched vector env at
+N = 1, 16, 256 (random masked actions drawn in Python included, tables cached), and an async
+vector of 2 tables-backed envs; each figure the median of ``--repeats`` repeats, as ratios
+to the episodic MuJoCo path, with peak RSS. ``--quick``: one repeat, few steps (the smoke
+test).
 """
 
 from __future__ import annotations
@@ -131,6 +133,10 @@ def _batched_rate(venv: Any, steps: int, seed: int) -> float:
     return done / (time.perf_counter() - t0)
 
 
+MJ_FRESH = "mujoco episodic, fresh pairs"
+MJ_CACHED = "mujoco episodic, cached pairs"
+
+
 def _tables_section(args: argparse.Namespace) -> None:
     """Issue 23: the MuJoCo path, the tables path and the batched env, in one run."""
     from vsg_sim.envs.batched import BatchedVectorEnv
@@ -152,18 +158,25 @@ def _tables_section(args: argparse.Namespace) -> None:
         rows.setdefault(label, []).append(value)
 
     warm = VSGChangeDetectionEnv(dataset, backend="tables", table_cache_size=256, **kw)
-    mj_cached = VSGChangeDetectionEnv(dataset, backend="mujoco", cache_size=64, **kw)
+    # the tables' reference: the MuJoCo path with the same (episodic) drives
+    mj_cached = VSGChangeDetectionEnv(
+        dataset, backend="mujoco", cache_size=64, episodic_drives=True, **kw
+    )
     _episodes_rate(warm, seeds, np.random.default_rng(0))  # builds the scene's tables
     _episodes_rate(mj_cached, seeds, np.random.default_rng(0))  # and its worlds
     build = [t.build_seconds for t in warm._table_cache._tables.values()]
     resets: list[float] = []
     for rep in range(repeats):
         rng = np.random.default_rng(rep)
-        fresh_mj = VSGChangeDetectionEnv(dataset, backend="mujoco", cache_size=0, **kw)
-        add("mujoco, fresh pairs", _episodes_rate(fresh_mj, seeds, rng)[0])
+        fresh_mj = VSGChangeDetectionEnv(
+            dataset, backend="mujoco", cache_size=0, episodic_drives=True, **kw
+        )
+        add(MJ_FRESH, _episodes_rate(fresh_mj, seeds, rng)[0])
+        fresh_default = VSGChangeDetectionEnv(dataset, backend="mujoco", cache_size=0, **kw)
+        add("mujoco default, fresh pairs", _episodes_rate(fresh_default, seeds, rng)[0])
         fresh_tab = VSGChangeDetectionEnv(dataset, backend="tables", table_cache_size=1, **kw)
         add("tables, fresh pairs", _episodes_rate(fresh_tab, seeds[:2], rng)[0])
-        add("mujoco, cached pairs", _episodes_rate(mj_cached, seeds, rng)[0])
+        add(MJ_CACHED, _episodes_rate(mj_cached, seeds, rng)[0])
         rate, r = _episodes_rate(warm, seeds, rng)
         add("tables, cached pairs", rate)
         resets += r
@@ -187,12 +200,16 @@ def _tables_section(args: argparse.Namespace) -> None:
     for rep in range(repeats):
         add("async x2 (tables)", _batched_rate(venv2, steps // 4 if not args.quick else 20, rep))
     venv2.close()
-    base = statistics.median(rows["mujoco, fresh pairs"])
-    base_cached = statistics.median(rows["mujoco, cached pairs"])
+    base = statistics.median(rows[MJ_FRESH])
+    base_cached = statistics.median(rows[MJ_CACHED])
     print(
         f"tables backend (issue 23): scene {scene}, {len(build)} pairs, n={args.n}, "
         f"{episodes} episodes per figure, medians of {repeats} repeats; "
         f"load {os.getloadavg()[0]:.2f}"
+    )
+    print(
+        "  mujoco episodic = backend='mujoco' with episodic_drives=True (the tables' "
+        "reference, identical episodes); mujoco default = the default env (not episodic)"
     )
     print(
         f"  building a pair's tables: median {statistics.median(build):.2f} s "
@@ -201,19 +218,20 @@ def _tables_section(args: argparse.Namespace) -> None:
     for label, values in rows.items():
         v = statistics.median(values)
         if label.startswith("RSS"):
-            print(f"  {label:26s} {v:9.0f}   (budget < 1024 MB)")
+            print(f"  {label:34s} {v:9.0f}   (budget < 1024 MB)")
             continue
         print(
-            f"  {label:26s} {v:9.0f} steps/s   {v / base:8.2f}x mujoco fresh   "
-            f"{v / base_cached:8.2f}x mujoco cached"
+            f"  {label:34s} {v:9.0f} steps/s   {v / base:8.2f}x mj episodic fresh   "
+            f"{v / base_cached:8.2f}x mj episodic cached"
         )
     print(
-        f"  reset from cached tables   median {1e3 * statistics.median(resets):.3f} ms (target <= 1 ms)"
+        f"  {'reset from cached tables':34s} median {1e3 * statistics.median(resets):.3f} ms (target <= 1 ms)"
     )
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"  peak RSS                   {peak:9.0f} MB")
+    print(f"  {'peak RSS':34s} {peak:9.0f} MB")
     print(
-        "  targets: tables >= 10x mujoco (fresh pairs); batched N=256 >= 100x; N=256 under 1 GB RSS"
+        "  targets: tables >= 10x mujoco episodic (fresh pairs); batched N=256 >= 100x; "
+        "N=256 under 1 GB RSS"
     )
 
 

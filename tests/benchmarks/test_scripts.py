@@ -147,6 +147,9 @@ def test_bench_env_tiny(synthetic_root: Path, capsys: pytest.CaptureFixture[str]
         assert row in out, row
     assert "RSS of the two async workers" in out
     for row in (
+        "mujoco episodic, fresh pairs",
+        "mujoco episodic, cached pairs",
+        "mujoco default, fresh pairs",
         "tables, fresh pairs",
         "tables, cached pairs",
         "batched N=256",
