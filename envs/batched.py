@@ -189,7 +189,9 @@ class BatchedVectorEnv(VectorEnv):
         autoreset_mode: ``AutoresetMode.NEXT_STEP`` (default) or ``SAME_STEP``.
         dataset, config, scan_transforms, taxonomy, variability, **overrides: as for
             :class:`~vsg_sim.envs.change_detection.VSGChangeDetectionEnv` (``render_mode``
-            and ``backend`` are not options here: the batched env runs on tables only).
+            and ``backend`` are not options here: the batched env runs on tables only, so
+            ``episodic_drives`` is on; an explicit ``episodic_drives=False`` is a
+            ``ValueError``).
     """
 
     def __init__(

@@ -1,6 +1,8 @@
 """The table-driven backend: everything an episode of one pair can do, precomputed as arrays.
 
-A drive starts from a rest pose and ends in one (:meth:`~vsg_sim.envs.pair_world.PairWorld.move`),
+The tables are those of the episodic drives (``EnvConfig.episodic_drives``, which the tables
+backend forces on; the default MuJoCo path is not episodic and has no tables). A drive
+starts from a rest pose and ends in one (:meth:`~vsg_sim.envs.pair_world.PairWorld.move`),
 so the pair's episodes move between finitely many *states*: its ``S`` start poses, then one
 rest pose per (stop cell, object faced), almost always the viewpoint of the object inspected.
 :func:`build_tables` explores them all, driving the MuJoCo base once from every state to every
@@ -126,7 +128,10 @@ class PairTables:
 
 
 def build_tables(layout: PairWorld, config: EnvConfig) -> PairTables:
-    """Drive and sense everything of ``layout``'s pair once (see the module docstring)."""
+    """Drive and sense everything of ``layout``'s pair once (see the module docstring;
+    ``config.episodic_drives`` must be on: the tables are of episodic drives)."""
+    if not config.episodic_drives:
+        raise ValueError("build_tables needs config.episodic_drives=True (episodic drives only)")
     t0 = time.perf_counter()
     n = layout.num_objects
     starts = layout.start_poses
