@@ -134,3 +134,18 @@ def test_table_cache_is_bounded(dataset: Dataset) -> None:
     tab.reset(seed=0, options={"pair": ("demo0-r2", "demo0-r1")})
     assert len(tab._table_cache) == 1
     assert ("demo0", "demo0-r2", "demo0-r1") in tab._table_cache
+
+
+def test_episodic_drives_end_at_the_rest_pose(dataset: Dataset) -> None:
+    """With the opt-in the trajectory is the drive's ticks, then the rest pose it settles on."""
+    env = VSGChangeDetectionEnv(dataset, max_objects=24, episodic_drives=True)
+    env.reset(seed=0)
+    for _ in range(3):
+        _, _, term, trunc, info = env.step(int(np.flatnonzero(env.action_masks())[0]))
+        traj = np.asarray(info["trajectory"])
+        steps = np.linalg.norm(np.diff(traj[:-1, :2], axis=0), axis=1).sum()
+        assert info["distance"] == pytest.approx(steps)
+        assert np.linalg.norm(traj[-1, :2] - traj[-2, :2]) < 0.1  # a cell centre, < 1 cell
+        np.testing.assert_array_equal(traj[-1], env.robot_pose)
+        if term or trunc:
+            break
