@@ -13,7 +13,7 @@ from vsg_sim.data.reader import load_dataset
 from vsg_sim.data.scene import Dataset
 from vsg_sim.data.visits import read_visit_times, visit_sequences
 from vsg_sim.synth import GeneratorTruth, SynthConfig, generate, write_synthetic
-from vsg_sim.synth.config import REAL_CLASS_RATES
+from vsg_sim.synth.config import DEFAULT_HABIT_SPREAD, REAL_CLASS_RATES
 
 SEQ = SynthConfig(num_scenes=16, seed=5, visits=4)
 
@@ -83,8 +83,8 @@ def test_habit_makes_history_informative() -> None:
     """With a habit spread, an object moved at one visit is more likely moved at the next one
     than without it (same tidying): the knob carries what the scene graph cannot show."""
     lifts = []
-    for spread in (0.0, 1.5):
-        config = SynthConfig(num_scenes=40, seed=2, visits=4, habit_spread=spread, tidy_factor=1.0)
+    for spread in (0.0, DEFAULT_HABIT_SPREAD):
+        config = SynthConfig(num_scenes=120, seed=2, visits=5, habit_spread=spread, tidy_factor=1.0)
         lifts.append(_transition_lift(*generate(config)))
     assert lifts[1] > 1.25 * lifts[0], lifts
 

@@ -168,9 +168,9 @@ def fit_strength(
 #: prints them as ``strengths`` in ``long_term.json``; ``tests/learning/test_online.py``
 #: refits them. The env's beliefs use them unless given others.
 DEFAULT_STRENGTHS = Strengths(
-    online=(1.5874, 0.7937, 256.0),
-    history=(1.2599, 0.5, 20.1587),
-    base_rate=(0.2028, 0.0978, 0.0221),
+    online=(3.1748, 1.5874, 256.0),
+    history=(2.5198, 0.63, 20.1587),
+    base_rate=(0.2027, 0.0974, 0.0221),
 )
 
 

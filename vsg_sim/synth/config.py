@@ -21,8 +21,8 @@ GROUND_TRUTH_FILE = "synthetic_ground_truth.json"
 #: that the real cross-rescan persistence statistic is matched: docs/long_term.md).
 MAX_VISITS = 20
 DEFAULT_VISITS = 5
-DEFAULT_HABIT_SPREAD = 1.5
-DEFAULT_TIDY_FACTOR = 8.0
+DEFAULT_HABIT_SPREAD = 1.0
+DEFAULT_TIDY_FACTOR = 4.0
 CONFIG_FILE = "synthetic_config.json"
 
 #: Real 3RScan figures (module docstring): rescans per reference.
