@@ -356,3 +356,10 @@ def test_persistence_matches_the_real_statistic(
             for lo, hi in [real[f"{key}_ci95"]]
         )
     assert inside == {"default": True, "none": False}, out["generated"]
+
+
+def test_long_term_table_tiny(capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["--quick", "--scenes", "30", "--habit-spreads", "1", "--visits", "3"]
+    assert run_main("long_term_table", *argv) == 0
+    out = capsys.readouterr().out
+    assert "| 1 | 3 |" in out and "online - history" in out

@@ -48,7 +48,13 @@ from vsg_sim.benchmark.episodes import (
     load_inputs,
     trial_episode,
 )
-from vsg_sim.benchmark.long_term_report import AGENTS, BELIEF_AGENTS
+from vsg_sim.benchmark.long_term_report import (
+    AGENTS,
+    BELIEF_AGENTS,
+    plot_long_term,
+    summarise_long_term,
+    write_long_term_recording,
+)
 from vsg_sim.data.fileio import atomic_write_bytes, atomic_write_json, atomic_write_text
 from vsg_sim.data.visits import VisitSequence, read_visit_times, visit_sequences
 from vsg_sim.envs.episodes import EpisodeError
@@ -210,86 +216,84 @@ def run_sequence(context: LongTermContext, job: SequenceJob) -> dict[str, Any]:
     episode's figures.
     """
     base = context.base
-    env = base.env
-    strengths = context.spec.strengths
-    n = context.spec.n
     seq = VisitSequence(job.scene_id, context.spec.split, job.scan_ids, job.days)  # type: ignore[arg-type]
     inputs = visit_inputs(base.dataset, [seq], base.predicted, base.truth)[0]
     records = {agent: ObjectRecord() for agent in AGENTS}
-    planners = {a: FIXED_PLANNERS.get(a, context.spec.planner) for a in AGENTS}
     visits: list[dict[str, Any]] = []
     episodes: list[dict[str, Any]] = []
     for v in inputs:
-        pair = PairJob(job.index * 100 + v.visit, job.scene_id, v.prior_id, v.scan_id, (n,))
-        seed = episode_seed(base.config, pair, n)
-        beliefs_of = {
-            agent: beliefs_before(v, records[agent], strengths) for agent in AGENTS
-        }  # each agent's beliefs before this visit, from what ITS robot sensed
-        visits.append(
-            {
-                "visit": v.visit,
-                "day": v.day,
-                "ids": v.ids.tolist(),
-                "classes": v.classes.tolist(),
-                "y": v.y.astype(int).tolist(),
-                "mask": v.mask.astype(int).tolist(),
-                "p_true": None if v.p_true is None else _rounded(v.p_true),
-                "beliefs": {b: _rounded(beliefs_of[b][b]) for b in BELIEF_AGENTS},
-            }
-        )
-        scene = base.dataset.scene(job.scene_id)
-        has_changes = bool(env.true_changes(scene, v.prior_id, v.scan_id)[1].any())
+        # each agent's beliefs before this visit, from what ITS robot sensed
+        beliefs_of = {a: beliefs_before(v, records[a], context.spec.strengths) for a in AGENTS}
+        visits.append(_visit_record(v, beliefs_of))
         for agent in AGENTS:
-            planner = planners[agent]
-            belief = agent if agent in BELIEF_AGENTS else None
-            detectable = 0
-            unusable = None
-            if has_changes:  # the env refuses a pair without a change to find
-                try:
-                    env.reset(
-                        seed=seed,
-                        options={"scene_id": job.scene_id, "pair": (v.prior_id, v.scan_id),
-                                 "n": None},
-                    )  # fmt: skip
-                except EpisodeError as exc:  # e.g. no free cell for the base in this visit
-                    unusable = str(exc)
-                else:
-                    data = base.pair_data(pair)
-                    detectable = int((data.counted & env.detectable_changes()).sum())
-            row: dict[str, Any] = {
-                "visit": v.visit,
-                "agent": agent,
-                "n": min(n, detectable),
-                "detectable": detectable,
-                "unusable": unusable,
-            }
-            if row["n"] == 0:  # nothing to find (or no room for the base): no episode
-                episodes.append({**row, "success": False, "distance": None, "sensed": 0})
-                continue
-            scores = beliefs_of[agent][belief] if belief is not None else None
-            result, trace = trial_episode(
-                base,
-                pair,
-                row["n"],
-                planner,
-                seed,
-                beliefs=None if scores is None else _rows_of(v, scores),
-            )
-            sensed = np.searchsorted(v.ids, env.object_ids[np.asarray(trace.sensed, dtype=int)])
-            record_visit(v, records[agent], sensed.astype(np.int64))
-            episodes.append(
-                {
-                    **row,
-                    "success": result.success,
-                    "distance": round(result.distance, 4),
-                    "steps": result.steps,
-                    "distance_to_change": [round(x, 4) for x in result.distance_to_change],
-                    "sensed": len(trace.sensed),
-                    "trajectory": [list(p) for p in result.trajectory] if job.record else [],
-                }
-            )
+            episodes.append(_agent_visit(context, job, v, agent, beliefs_of[agent], records[agent]))
         base._pairs.clear()  # one visit's pair data at a time
     return {"visits": visits, "episodes": episodes}
+
+
+def _visit_record(v: VisitInput, beliefs_of: dict[str, dict[str, FloatArray]]) -> dict[str, Any]:
+    """The prediction rows of one visit: labels, truth and each belief agent's own belief."""
+    return {
+        "visit": v.visit,
+        "day": v.day,
+        "ids": v.ids.tolist(),
+        "classes": v.classes.tolist(),
+        "y": v.y.astype(int).tolist(),
+        "mask": v.mask.astype(int).tolist(),
+        "p_true": None if v.p_true is None else _rounded(v.p_true),
+        "beliefs": {b: _rounded(beliefs_of[b][b]) for b in BELIEF_AGENTS},
+    }
+
+
+def _agent_visit(
+    context: LongTermContext,
+    job: SequenceJob,
+    v: VisitInput,
+    agent: str,
+    beliefs: dict[str, FloatArray],
+    record: ObjectRecord,
+) -> dict[str, Any]:
+    """One agent's episode at visit ``v`` (none where nothing can be found); what its robot
+    sensed goes to ``record``."""
+    base = context.base
+    env = base.env
+    n = context.spec.n
+    pair = PairJob(job.index * 100 + v.visit, job.scene_id, v.prior_id, v.scan_id, (n,))
+    seed = episode_seed(base.config, pair, n)  # every agent of the visit starts alike
+    detectable, unusable = 0, None
+    scene = base.dataset.scene(job.scene_id)
+    if env.true_changes(scene, v.prior_id, v.scan_id)[1].any():  # else the env refuses it
+        try:
+            env.reset(
+                seed=seed,
+                options={"scene_id": job.scene_id, "pair": (v.prior_id, v.scan_id), "n": None},
+            )
+        except EpisodeError as exc:  # e.g. no free cell for the base in this visit
+            unusable = str(exc)
+        else:
+            data = base.pair_data(pair)
+            detectable = int((data.counted & env.detectable_changes()).sum())
+    row: dict[str, Any] = {"visit": v.visit, "agent": agent, "n": min(n, detectable),
+                           "detectable": detectable, "unusable": unusable}  # fmt: skip
+    if row["n"] == 0:  # nothing to find (or no room for the base): no episode
+        return {**row, "success": False, "distance": None, "sensed": 0}
+    scores = beliefs[agent] if agent in BELIEF_AGENTS else None
+    planner = FIXED_PLANNERS.get(agent, context.spec.planner)
+    result, trace = trial_episode(
+        base, pair, row["n"], planner, seed,
+        beliefs=None if scores is None else _rows_of(v, scores),
+    )  # fmt: skip
+    sensed = np.searchsorted(v.ids, env.object_ids[np.asarray(trace.sensed, dtype=int)])
+    record_visit(v, record, sensed.astype(np.int64))
+    return {
+        **row,
+        "success": result.success,
+        "distance": round(result.distance, 4),
+        "steps": result.steps,
+        "distance_to_change": [round(x, 4) for x in result.distance_to_change],
+        "sensed": len(trace.sensed),
+        "trajectory": [list(p) for p in result.trajectory] if job.record else [],
+    }
 
 
 def _rows_of(v: VisitInput, scores: FloatArray) -> Any:
@@ -344,6 +348,26 @@ def _inputs(config: LongTermConfig) -> tuple[str, Loaded, tuple[VisitSequence, .
     return root, loaded, trimmed
 
 
+def fit_beliefs(loaded: Loaded, sequences: Sequence[VisitSequence]) -> Strengths:
+    """The beliefs' prior strengths on the validation sequences (DeltaVSG's predictions of
+    their scans, each once) and the history model's pooled rate on the training ones."""
+    predictor = loaded.predictor
+    if predictor is None:
+        raise BenchmarkError("the long-term run needs the DeltaVSG checkpoint")
+    cache: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+
+    def predict(scan_id: str) -> tuple[np.ndarray, np.ndarray]:
+        if scan_id not in cache:
+            vsg = predictor.predict(loaded.dataset.scene_of_scan(scan_id).scan(scan_id))
+            cache[scan_id] = (vsg.instance_ids, vsg.probabilities)
+        return cache[scan_id]
+
+    by_split = {sp: [s for s in sequences if s.split == sp] for sp in ("train", "validation")}
+    base_rate = pooled_rate(loaded.dataset, by_split["train"])
+    validation = visit_inputs(loaded.dataset, by_split["validation"], predict, loaded.truth)
+    return fit_strengths(validation, base_rate)
+
+
 def run_long_term(
     config: LongTermConfig, progress: bool = True, resume: bool = False, restart: bool = False
 ) -> dict[str, Any]:
@@ -354,34 +378,15 @@ def run_long_term(
 
     t0 = time.perf_counter()
     root, loaded, sequences = _inputs(config)
-    if loaded.predictor is None:
-        raise BenchmarkError("the long-term run needs the DeltaVSG checkpoint")
-    predictor = loaded.predictor
-    cache: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-
-    def predict(scan_id: str) -> tuple[np.ndarray, np.ndarray]:
-        if scan_id not in cache:
-            scan = loaded.dataset.scene_of_scan(scan_id).scan(scan_id)
-            vsg = predictor.predict(scan)
-            cache[scan_id] = (vsg.instance_ids, vsg.probabilities)
-        return cache[scan_id]
-
-    by_split = {sp: [s for s in sequences if s.split == sp] for sp in ("train", "validation")}
-    base_rate = pooled_rate(loaded.dataset, by_split["train"])
-    validation = visit_inputs(loaded.dataset, by_split["validation"], predict, loaded.truth)
-    strengths = fit_strengths(validation, base_rate)
-    cache.clear()
-    trials = [s for s in sequences if s.split == config.split]
-    if config.max_scenes is not None:
-        trials = trials[: config.max_scenes]
+    strengths = fit_beliefs(loaded, sequences)
+    trials = [s for s in sequences if s.split == config.split][: config.max_scenes]
     jobs = [
         SequenceJob(k, s.scene_id, s.scan_ids, s.days, record=k < config.record_scenes)
         for k, s in enumerate(trials)
     ]
-    bench = config.benchmark_config()
     rates = class_change_rates(loaded.dataset, default_taxonomy().num_classes, LabelConfig())
-    spec = LongTermSpec(WorkerSpec(bench, root, rates, None, loaded), strengths, config.n,
-                        config.split, config.planner)  # fmt: skip
+    spec = LongTermSpec(WorkerSpec(config.benchmark_config(), root, rates, None, loaded),
+                        strengths, config.n, config.split, config.planner)  # fmt: skip
     options = {k: v for k, v in asdict(config).items() if k not in ("out", "workers")}
     options["data"] = root
     options["data_index_sha256"] = file_digest(f"{root}/3RScan.json")
@@ -402,34 +407,34 @@ def run_long_term(
             unit="place",
         )
         results = [run.results[str(j.index)] for j in run.tasks]
-        from vsg_sim.benchmark.long_term_report import (
-            plot_long_term,
-            summarise_long_term,
-            write_long_term_recording,
-        )
-
         doc = summarise_long_term(results, [j.scene_id for j in run.tasks], config)
-        doc["strengths"] = strengths.to_json()
-        doc["config"] = {**options, "out": str(config.out), "workers": config.workers}
-        doc["data"] = root
-        doc["places"] = len(run.tasks)
-        doc["selected_on"] = "validation"
-        doc["selection"] = (
-            "the beliefs' prior strengths: maximum likelihood of the validation split's visits "
-            "(full observation); the history model's pooled rate: the training split"
+        doc.update(
+            strengths=strengths.to_json(),
+            config={**options, "out": str(config.out), "workers": config.workers},
+            data=root,
+            places=len(run.tasks),
+            selected_on="validation",
+            selection="the beliefs' prior strengths: maximum likelihood of the validation "
+            "split's visits (full observation); the history model's pooled rate: the training "
+            "split",
+            wall_s=round(time.perf_counter() - t0, 1),
+            peak_rss_mb=round(peak_rss_mb(with_children=True), 1),
         )
-        doc["wall_s"] = round(time.perf_counter() - t0, 1)
-        doc["peak_rss_mb"] = round(peak_rss_mb(with_children=True), 1)
-        staging = folder.new_staging()
-        atomic_write_json(staging / "long_term.json", doc)
-        atomic_write_text(staging / "long_term.md", doc["markdown"])
-        atomic_write_bytes(staging / "long_term.png", plot_long_term(doc))
-        write_long_term_recording(
-            staging / "long_term.rrd", results, run.tasks, loaded.dataset, doc["markdown"]
-        )
+        _write_outputs(folder.new_staging(), doc, results, run.tasks, loaded.dataset)
         with guard.critical():
             folder.commit(run.run_id, config_hash)
     return doc
+
+
+def _write_outputs(
+    staging: Path, doc: dict[str, Any], results: list[dict[str, Any]],
+    jobs: Sequence[SequenceJob], dataset: Any,
+) -> None:  # fmt: skip
+    """The run's files in the staging folder (committed as one set by the caller)."""
+    atomic_write_json(staging / "long_term.json", doc)
+    atomic_write_text(staging / "long_term.md", doc["markdown"])
+    atomic_write_bytes(staging / "long_term.png", plot_long_term(doc))
+    write_long_term_recording(staging / "long_term.rrd", results, jobs, dataset, doc["markdown"])
 
 
 def visits_of(results: Sequence[dict[str, Any]]) -> list[int]:
