@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any, SupportsFloat
 
@@ -23,24 +22,30 @@ from vsg_sim.data.scene import Dataset, Scan, Scene
 from vsg_sim.data.taxonomy import Taxonomy, default_taxonomy
 from vsg_sim.envs.actions import InvalidActionError, parse_action
 from vsg_sim.envs.config import COORD_LIMIT, DISTANCE_LIMIT, EnvConfig, EpisodeError
+from vsg_sim.envs.env_args import (
+    BACKENDS,
+    changes_required,
+    check_backend,
+    check_render_mode,
+    check_reset_options,
+    check_variability,
+    masked_reason,
+    resolve_config,
+)
 from vsg_sim.envs.episodes import EpisodeSource, default_dataset_root, pair_transform
 from vsg_sim.envs.observation import EpisodeObjects, ObservationBuilder, VariabilitySource
 from vsg_sim.envs.pair_world import PairWorld
+from vsg_sim.envs.predictions import ScanPredictions, predicted_probabilities
+from vsg_sim.envs.rendering import TopDownRenderer
+from vsg_sim.envs.robot import DriveResult
 from vsg_sim.envs.sensing import Reading, apply_noise
+from vsg_sim.envs.step_info import EpisodeTally, inspection_info, noop_info
 from vsg_sim.envs.tables import PairTables, TableCache, build_tables
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 ENV_ID = "VSGChangeDetection-v0"
-#: The env's backends: the MuJoCo simulation (reference, renders) and its precomputed tables.
-BACKENDS = ("mujoco", "tables")
-
-
-def _as_tuples(traj: FloatArray) -> tuple[tuple[float, float, float], ...]:
-    """A (K, 3) trajectory as a tuple of (x, y, yaw): variable-length arrays in ``info`` break
-    vector envs' batching; ``np.asarray(info["trajectory"])`` gives the array back."""
-    return tuple((float(x), float(y), float(t)) for x, y, t in traj)
 
 
 class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
@@ -159,55 +164,17 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         backend: str = "mujoco",
         **overrides: Any,
     ) -> None:
-        if backend not in BACKENDS:
-            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-        if backend == "tables" and render_mode is not None:
-            raise ValueError(
-                f"render_mode={render_mode!r} needs backend='mujoco': the tables backend keeps "
-                "no MuJoCo world to render (pass backend='mujoco' to render or record)"
-            )
-        raw_config = config
-        if config is None:
-            config = EnvConfig()
-        elif isinstance(config, Mapping):
-            config = EnvConfig.from_dict(config)
-        elif not isinstance(config, EnvConfig):
-            raise TypeError(
-                f"config must be an EnvConfig or a mapping of its fields, got {type(config).__name__}"
-            )
-        if overrides:
-            known = {f.name for f in fields(EnvConfig)}
-            bad = sorted(set(overrides) - known)
-            if bad:
-                raise TypeError(
-                    f"unknown VSGChangeDetectionEnv options {bad}; known: {sorted(known)}"
-                )
-            config = replace(config, **overrides)
-        if backend == "tables" and not config.episodic_drives:
-            explicit = overrides.get("episodic_drives", None)
-            if explicit is None and isinstance(raw_config, Mapping):
-                explicit = raw_config.get("episodic_drives", None)
-            if explicit is False:
-                raise ValueError(
-                    "backend='tables' needs episodic_drives=True (its tables are the drives "
-                    "from finitely many rest poses): leave episodic_drives unset or use "
-                    "backend='mujoco'"
-                )
-            # the tables backend always runs episodic drives (documented in EnvConfig)
-            config = replace(config, episodic_drives=True)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        if variability is not None and not callable(variability):
-            raise TypeError(
-                "variability must be a callable scan -> (instance_ids, (K, 3) probabilities)"
-            )
+        check_backend(backend, render_mode)
+        config = resolve_config(config, overrides, backend)
+        check_render_mode(render_mode, self.metadata["render_modes"])
+        check_variability(variability)
         self.config = config
         self.backend = backend
         self.render_mode = render_mode
         self.taxonomy = taxonomy or default_taxonomy()
         self._source = EpisodeSource(dataset, config, self.taxonomy, scan_transforms)
         self._variability_source = variability
-        self._variability_cache: dict[str, tuple[NDArray[np.int64], FloatArray]] = {}
+        self._variability_cache: dict[str, ScanPredictions] = {}
         self._observations = ObservationBuilder(config, self.taxonomy, variability is not None)
         m = config.max_objects
         self.observation_space = self._observations.space
@@ -220,9 +187,19 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         self._state = 0  # tables backend: the rest pose's state
         self._pose = np.zeros(3)  # (3,) the pose the base is at (a rest pose when episodic)
         self._plan_xy = np.zeros(2)  # mujoco backend: where viewpoints are planned from
-        self._renderer: mujoco.Renderer | None = None
-        self._renderer_model: mujoco.MjModel | None = None
+        self._renderer = TopDownRenderer()
         self._n_required = 0
+        self._objects_of: PairWorld | PairTables | None = None
+        self._variability: FloatArray | None = None  # (N, 3) predictions for this episode
+        self._start_xy = np.zeros(2)
+        self._clear_progress()
+
+    def _clear_progress(self) -> None:
+        """An episode's progress back to none: masks, counters, the robot at node 0."""
+        m = self.config.max_objects
+        self._visited = np.zeros(m, dtype=bool)
+        self._observed = np.zeros(m, dtype=bool)
+        self._detected = np.zeros(m, dtype=bool)
         self._steps = 0
         self._total_distance = 0.0
         self._sim_steps = 0
@@ -232,12 +209,6 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         self._node = 0  # the robot's node in distance_matrix(): 0 start, k + 1 object k
         self._distances: FloatArray | None = None  # this episode's (N + 1, N + 1) matrix
         self._cells: NDArray[np.int64] | None = None  # (N + 1,) grid cells of the nodes
-        self._objects_of: PairWorld | PairTables | None = None
-        self._variability: FloatArray | None = None  # (N, 3) predictions for this episode
-        self._start_xy = np.zeros(2)
-        self._visited = np.zeros(m, dtype=bool)
-        self._observed = np.zeros(m, dtype=bool)
-        self._detected = np.zeros(m, dtype=bool)
 
     # -- data -----------------------------------------------------------------------------------
     @property
@@ -258,73 +229,19 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         super().reset(seed=seed)
-        options = dict(options or {})
-        unknown = set(options) - {"dataset_root", "scene_id", "pair", "n"}
-        if unknown:
-            raise ValueError(
-                f"unknown reset options {sorted(unknown)}; known: dataset_root, scene_id, pair, n"
-            )
+        options = check_reset_options(options)
         if options.get("dataset_root") is not None:
             self._source.set_root(options["dataset_root"])
             self._variability_cache.clear()
-        n = options.get("n", self.config.n)
-        if n is not None and (
-            isinstance(n, bool) or not (isinstance(n, int | np.integer) and n >= 1)
-        ):
-            raise ValueError(f"n must be None or an int >= 1, got {n!r}")
-        need = None if n is None else int(n)
-        if self.backend == "tables":
-            tables = self._source.choose(options, need, self.np_random, self._tables_for)
-            self._tables, self._layout = tables, None
-            self._objects = tables.objects
-            pair_changed, num_starts = tables.true_changed, tables.num_starts
-        else:
-            layout = self._source.choose(options, need, self.np_random, self._source.world_for)
-            self._layout, self._tables = layout, None
-            if self._objects is None or self._objects_of is not layout:
-                self._objects = EpisodeObjects.of(layout)
-            pair_changed, num_starts = layout.true_changed, len(layout.start_poses)
-        self._objects_of = self._tables if self._tables is not None else self._layout
-        self._n_required = int(pair_changed.sum()) if n is None else int(n)
-        if not self.config.episodic_drives:
-            # reset the simulation and place the base on a random free cell (the default)
-            layout = self._require_layout()
-            w = layout.world
-            mujoco.mj_resetData(w.model, w.data)
-            cell = int(layout.start_cells[int(self.np_random.integers(len(layout.start_cells)))])
-            xy = layout.real_planner.cell_xy(cell)
-            yaw = float(self.np_random.uniform(-math.pi, math.pi))
-            layout.base.set_pose(np.array([xy[0], xy[1], yaw]))
-            self._start = 0
-            self._start_xy = xy.copy()
-            self._plan_xy = self._start_xy
-            self._pose = layout.base.pose()
-        else:
-            # episodic drives: the base starts at rest on one of the pair's start poses
-            self._start = int(self.np_random.integers(num_starts))
-            self._state = self._start
-            if self._tables is not None:
-                self._pose = self._tables.poses[self._start].copy()
-            else:
-                layout = self._require_layout()
-                self._pose = layout.start_poses[self._start].copy()
-                layout.rest(self._pose)
-                self._plan_xy = layout.plan_xy()
-            self._start_xy = self._pose[:2].copy()
-        m = self.config.max_objects
-        self._visited = np.zeros(m, dtype=bool)
-        self._observed = np.zeros(m, dtype=bool)
-        self._detected = np.zeros(m, dtype=bool)
-        self._steps = 0
-        self._total_distance = 0.0
-        self._sim_steps = 0
-        self._found = 0
-        self._false = 0
-        self._done = False
-        self._node = 0
-        self._distances = None
-        self._cells = None
+        need = changes_required(options.get("n", self.config.n))
+        self._choose_pair(options, need)
         pair = self._pair()
+        self._n_required = int(pair.true_changed.sum()) if need is None else need
+        if not self.config.episodic_drives:
+            self._place_base_on_random_cell()
+        else:
+            self._place_base_at_start_pose()
+        self._clear_progress()
         self._variability = self._predicted(pair.scene, pair.prior_id, pair.object_ids)
         info = {
             "scene_id": pair.scene.scene_id,
@@ -336,6 +253,49 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
             "action_mask": self.action_masks().astype(np.int8),
         }
         return self._obs(), info
+
+    def _choose_pair(self, options: Mapping[str, Any], need: int | None) -> None:
+        """Draw the episode's pair (``options``' scene or pair if given, with ``need`` changes)
+        on this env's backend: its tables, or its simulated world."""
+        if self.backend == "tables":
+            tables = self._source.choose(options, need, self.np_random, self._tables_for)
+            self._tables, self._layout = tables, None
+            self._objects = tables.objects
+        else:
+            layout = self._source.choose(options, need, self.np_random, self._source.world_for)
+            self._layout, self._tables = layout, None
+            if self._objects is None or self._objects_of is not layout:
+                self._objects = EpisodeObjects.of(layout)
+        self._objects_of = self._tables if self._tables is not None else self._layout
+
+    def _place_base_on_random_cell(self) -> None:
+        """The default start: reset the simulation, put the base on a random free cell."""
+        layout = self._require_layout()
+        w = layout.world
+        mujoco.mj_resetData(w.model, w.data)
+        cell = int(layout.start_cells[int(self.np_random.integers(len(layout.start_cells)))])
+        xy = layout.real_planner.cell_xy(cell)
+        yaw = float(self.np_random.uniform(-math.pi, math.pi))
+        layout.base.set_pose(np.array([xy[0], xy[1], yaw]))
+        self._start = 0
+        self._start_xy = xy.copy()
+        self._plan_xy = self._start_xy
+        self._pose = layout.base.pose()
+
+    def _place_base_at_start_pose(self) -> None:
+        """Episodic drives: the base starts at rest on one of the pair's start poses."""
+        if self._tables is not None:
+            self._start = int(self.np_random.integers(self._tables.num_starts))
+            self._state = self._start
+            self._pose = self._tables.poses[self._start].copy()
+        else:
+            layout = self._require_layout()
+            self._start = int(self.np_random.integers(len(layout.start_poses)))
+            self._state = self._start
+            self._pose = layout.start_poses[self._start].copy()
+            layout.rest(self._pose)
+            self._plan_xy = layout.plan_xy()
+        self._start_xy = self._pose[:2].copy()
 
     def _tables_for(self, scene: Scene, prior_id: str, realised_id: str) -> PairTables:
         """The pair's tables, from this env's cache or built from a fresh world (not kept)."""
@@ -351,38 +311,21 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
             raise RuntimeError("call reset() before using the environment")
         return pair
 
-    def _move(self, k: int) -> tuple[float, int, float, bool, FloatArray, FloatArray]:
+    def _move(self, k: int) -> tuple[DriveResult, FloatArray]:
         """Drive to inspect object ``k`` (either backend; with ``episodic_drives`` from the
         current rest pose, else on from where the base is).
 
-        Returns (metres, physics steps, simulated seconds, reached, (K, 3) trajectory (with
-        ``episodic_drives``: (K + 2, 3), ending with the rest pose), (3,) the pose after)."""
+        Returns the drive (its trajectory with ``episodic_drives``: (K + 2, 3), ending with
+        the rest pose) and (3,) the pose after."""
         if self._tables is not None:
-            t, i = self._tables, self._state
-            ns = int(t.next_state[i, k])
-            self._state = ns
-            return (
-                float(t.distance[i, k]),
-                int(t.sim_steps[i, k]),
-                float(t.sim_time[i, k]),
-                bool(t.reached[i, k]),
-                t.trajectory(i, k),
-                t.poses[ns].copy(),
-            )
+            drive = self._tables.drive(self._state, k)
+            self._state = int(self._tables.next_state[self._state, k])
+            return drive, self._tables.poses[self._state].copy()
         layout = self._require_layout()
         if not self.config.episodic_drives:  # the default: drive on from where the base is
             drive = layout.drive_to(layout.inspection_xy(k, self._start_xy, self.config))
-            stop = layout.base.pose()
-        else:
-            drive, stop = layout.move(self._pose, k, self.config)
-        return (
-            drive.distance,
-            drive.sim_steps,
-            drive.sim_time,
-            drive.reached,
-            drive.trajectory,
-            stop,
-        )
+            return drive, layout.base.pose()
+        return layout.move(self._pose, k, self.config)
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         pair = self._pair()
@@ -391,16 +334,14 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
                 "step() after the episode ended (terminated or truncated): call reset() first"
             )
         k = parse_action(action, self.config.max_objects)
-        masked = self._masked_reason(k)
+        masked = masked_reason(k, pair.object_ids, self._visited)
         if masked is not None:
             if self.config.invalid_action == "raise":
                 raise InvalidActionError(masked)
             return self._noop_step(action)
         start = self._pose.copy()
-        distance, sim_steps, sim_time, reached, trajectory, stop = self._move(k)
-        self._pose = stop
+        drive, self._pose = self._move(k)
         sensed = self._sense(k)
-        reading = sensed[0][1]
         for j, r in sensed:
             # viewpoint sensing: what the camera saw counts as inspected (masked from now on)
             self._visited[j] = self._visited[j] or j == k or r.observed
@@ -413,29 +354,13 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
                     self._false += 1
         self._steps += 1
         self._node = k + 1
-        self._total_distance += distance
-        self._sim_steps += sim_steps
+        self._total_distance += drive.distance
+        self._sim_steps += drive.sim_steps
         terminated, truncated = self._episode_end()
-        info = {
-            "invalid_action": False,
-            "distance": distance,
-            "penalty": 0.0,
-            "total_distance": self._total_distance,
-            "changes_found": self._found,
-            "false_detections": self._false,
-            "n_required": self._n_required,
-            "object_id": int(pair.object_ids[k]),
-            "reading": reading,
-            "sensed": tuple(sensed),
-            "reached": reached,
-            "trajectory": _as_tuples(trajectory),
-            "start_pose": start,
-            "sim_steps": sim_steps,
-            "sim_time": sim_time,
-            "total_sim_steps": self._sim_steps,
-            "action_mask": self.action_masks().astype(np.int8),
-        }
-        return self._obs(), -distance, terminated, truncated, info
+        info = inspection_info(
+            self._tally(), drive, int(pair.object_ids[k]), tuple(sensed), start_pose=start
+        )
+        return self._obs(), -drive.distance, terminated, truncated, info
 
     def _sense(self, k: int) -> list[tuple[int, Reading]]:
         """Readings from where the base stopped: the target ``k`` first; with
@@ -455,10 +380,7 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
     def _read(self, j: int) -> Reading:
         """The noise-free reading of object ``j`` from where the base is."""
         if self._tables is not None:
-            r = self._tables.readings[self._state, j]
-            assert r is not None  # built for every object the sensing mode reads
-            reading: Reading = r
-            return reading
+            return self._tables.reading(self._state, j)
         layout = self._require_layout()
         if not self.config.episodic_drives:  # the default: the sensor site where the base is
             return layout.sensor.read(layout.base.sensor_origin(), int(layout.prior_rows[j]))
@@ -477,45 +399,28 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         """A masked action under ``invalid_action="noop"``: nothing moves, nothing is sensed."""
         self._steps += 1
         terminated, truncated = self._episode_end()
-        pose = self._pose
         penalty = float(self.config.invalid_action_penalty)
-        info = {
-            "invalid_action": True,
-            "action": repr(action),
-            "distance": 0.0,
-            "penalty": penalty,
-            "total_distance": self._total_distance,
-            "changes_found": self._found,
-            "false_detections": self._false,
-            "n_required": self._n_required,
-            "trajectory": _as_tuples(pose[None, :]),
-            "sensed": (),
-            "sim_steps": 0,
-            "sim_time": 0.0,
-            "total_sim_steps": self._sim_steps,
-            "action_mask": self.action_masks().astype(np.int8),
-        }
+        info = noop_info(self._tally(), action, penalty, self._pose)
         return self._obs(), -penalty, terminated, truncated, info
+
+    def _tally(self) -> EpisodeTally:
+        """The episode's totals now (after the step's bookkeeping), for ``info``."""
+        return EpisodeTally(
+            total_distance=self._total_distance,
+            changes_found=self._found,
+            false_detections=self._false,
+            n_required=self._n_required,
+            total_sim_steps=self._sim_steps,
+            action_mask=self.action_masks().astype(np.int8),
+        )
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
-        layout = self._require_layout()
-        model = layout.world.model
-        w, h = self.config.world.render_size
-        if self._renderer is None or self._renderer_model is not model:
-            if self._renderer is not None:
-                self._renderer.close()
-            self._renderer = mujoco.Renderer(model, height=h, width=w)
-            self._renderer_model = model
-        self._renderer.update_scene(layout.world.data, camera="top")
-        return self._renderer.render().copy()
+        return self._renderer.render(self._require_layout().world, self.config.world.render_size)
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-            self._renderer_model = None
+        self._renderer.close()
         super().close()
 
     def action_masks(self) -> BoolArray:
@@ -600,8 +505,7 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
     def _distance_matrix(self) -> FloatArray:
         if self._distances is None:
             if self._tables is not None:
-                mat = self._tables.node_rows[self._start]
-                self._distances = np.minimum(mat, mat.T)
+                self._distances = self._tables.distance_matrix(self._start)
             else:
                 layout = self._require_layout()
                 cells = layout.node_cells(self._start_xy, self._plan_xy, self.config)
@@ -623,51 +527,13 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         out: FloatArray = layout.prior_planner.from_goal(int(cells[node]))[0][cells[1:]]
         return out
 
-    def _masked_reason(self, k: int) -> str | None:
-        """Why action ``k`` (inside the space) is masked now, or None when it is allowed."""
-        pair = self._pair()
-        n = pair.num_objects
-        if k >= n:
-            return (
-                f"action {k} is a padding row: this episode has {n} objects (0..{n - 1}); "
-                "use info['action_mask'] or action_masks()"
-            )
-        if self._visited[k]:
-            return f"action {k} (object {int(pair.object_ids[k])}) was already visited"
-        return None
-
     def _predicted(
         self, scene: Scene, key: str, object_ids: NDArray[np.int64]
     ) -> FloatArray | None:
         """(N, 3) predictions for prior scan ``key``'s objects ``object_ids`` (cached per scan)."""
-        if self._variability_source is None:
-            return None
-        if key not in self._variability_cache:
-            try:
-                ids, probs = self._variability_source(scene.scan(key))
-            except KeyError as exc:  # a table without this scan
-                raise EpisodeError(f"scan {key}: {exc.args[0] if exc.args else exc}") from None
-            ids = np.asarray(ids, dtype=np.int64)
-            probs = np.asarray(probs, dtype=np.float64)
-            if probs.shape != (len(ids), 3) or not np.isfinite(probs).all():
-                raise EpisodeError(
-                    f"scan {key}: the variability source returned probabilities of shape "
-                    f"{probs.shape} (finite values, ({len(ids)}, 3) expected)"
-                )
-            if (probs < 0).any() or (probs > 1).any():
-                raise EpisodeError(f"scan {key}: predicted probabilities outside [0, 1]")
-            order = np.argsort(ids)
-            self._variability_cache[key] = (ids[order], probs[order])
-        ids, probs = self._variability_cache[key]
-        pos = np.searchsorted(ids, object_ids)
-        pos = np.minimum(pos, len(ids) - 1) if len(ids) else pos
-        if len(ids) == 0 or not np.array_equal(ids[pos], object_ids):
-            missing = sorted(set(object_ids.tolist()) - set(ids.tolist()))
-            raise EpisodeError(
-                f"scan {key}: the variability source has no prediction for objects {missing[:5]}"
-            )
-        out: FloatArray = probs[pos]
-        return out
+        return predicted_probabilities(
+            self._variability_source, self._variability_cache, scene, key, object_ids
+        )
 
     def _obs(self) -> Any:
         assert self._objects is not None  # set by reset
@@ -682,13 +548,6 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
             self._variability,
             self._pose,
         )
-
-    # -- pickling -------------------------------------------------------------------------------
-    def __getstate__(self) -> dict[str, Any]:
-        state = self.__dict__.copy()
-        state["_renderer"] = None
-        state["_renderer_model"] = None
-        return state
 
 
 __all__ = [

@@ -34,6 +34,7 @@ from vsg_sim.data.scene import Scene
 from vsg_sim.envs.config import EnvConfig
 from vsg_sim.envs.observation import EpisodeObjects
 from vsg_sim.envs.pair_world import PairWorld
+from vsg_sim.envs.robot import DriveResult
 from vsg_sim.envs.sensing import Reading
 
 FloatArray = NDArray[np.float64]
@@ -120,6 +121,30 @@ class PairTables:
         out: FloatArray = self.trajectories[a : a + int(self.traj_len[state, k])]
         return out
 
+    def drive(self, state: int, k: int) -> DriveResult:
+        """The drive from ``state`` to inspect object ``k``, as the MuJoCo path reports it
+        (its trajectory ends with the rest pose of ``next_state[state, k]``)."""
+        return DriveResult(
+            distance=float(self.distance[state, k]),
+            sim_steps=int(self.sim_steps[state, k]),
+            sim_time=float(self.sim_time[state, k]),
+            trajectory=self.trajectory(state, k),
+            reached=bool(self.reached[state, k]),
+        )
+
+    def reading(self, state: int, j: int) -> Reading:
+        """The noise-free reading of object ``j`` from ``state``'s rest pose."""
+        r = self.readings[state, j]
+        assert r is not None  # built for every object the sensing mode reads
+        reading: Reading = r
+        return reading
+
+    def distance_matrix(self, start: int) -> FloatArray:
+        """(N + 1, N + 1) the symmetrised grid distances of start ``start``'s nodes."""
+        mat = self.node_rows[start]
+        out: FloatArray = np.minimum(mat, mat.T)
+        return out
+
     def nbytes(self) -> int:
         """Bytes of the arrays (the readings' objects counted at ~200 B each)."""
         arrays = [v for v in vars(self).values() if isinstance(v, np.ndarray)]
@@ -134,69 +159,9 @@ def build_tables(layout: PairWorld, config: EnvConfig) -> PairTables:
         raise ValueError("build_tables needs config.episodic_drives=True (episodic drives only)")
     t0 = time.perf_counter()
     n = layout.num_objects
-    starts = layout.start_poses
-    s_count = len(starts)
-    poses: list[FloatArray] = [p.copy() for p in starts]
-    facing: list[int] = [-1] * s_count
-    index: dict[tuple[int, int], int] = {}
-    rows: list[list[tuple[float, float, int, bool, FloatArray, int] | None]] = []
-    planner = layout.real_planner
-    i = 0
-    while i < len(poses):  # breadth-first over the states the drives discover
-        row: list[tuple[float, float, int, bool, FloatArray, int] | None] = []
-        for k in range(n):
-            if facing[i] == k:  # k is visited once the base faces it: never asked
-                row.append(None)
-                continue
-            drive, stop = layout.move(poses[i], k, config)
-            cell = planner.grid.index(*planner.grid.cell_of(stop[:2]))
-            key = (cell, k)
-            if key not in index:
-                index[key] = len(poses)
-                poses.append(stop)
-                facing.append(k)
-            row.append(
-                (
-                    drive.distance,
-                    drive.sim_time,
-                    drive.sim_steps,
-                    drive.reached,
-                    drive.trajectory,
-                    index[key],
-                )
-            )
-        rows.append(row)
-        i += 1
-    x = len(poses)
-    next_state = np.full((x, n), -1, np.int64)
-    distance = np.full((x, n), np.nan)
-    sim_time = np.full((x, n), np.nan)
-    sim_steps = np.zeros((x, n), np.int64)
-    reached = np.zeros((x, n), bool)
-    traj_start = np.zeros((x, n), np.int64)
-    traj_len = np.zeros((x, n), np.int64)
-    chunks: list[FloatArray] = []
-    offset = 0
-    for i, row in enumerate(rows):
-        for k, entry in enumerate(row):
-            if entry is None:
-                continue
-            d, t, steps, ok, traj, ns = entry
-            distance[i, k], sim_time[i, k], sim_steps[i, k], reached[i, k] = d, t, steps, ok
-            next_state[i, k] = ns
-            traj_start[i, k], traj_len[i, k] = offset, len(traj)
-            chunks.append(traj)
-            offset += len(traj)
-    readings = np.full((x, n), None, dtype=object)
-    observed = np.zeros((x, n), bool)
-    read_changed = np.zeros((x, n), bool)
-    every = config.sensing == "viewpoint"
-    for i in range(s_count, x):
-        origin = layout.sensor_origin(poses[i])
-        for j in range(n) if every else (facing[i],):
-            r: Reading = layout.sensor.read(origin, int(layout.prior_rows[j]))
-            readings[i, j] = r
-            observed[i, j], read_changed[i, j] = r.observed, r.true_changed
+    states = _explore_states(layout, config)
+    drives = _DriveTables.of(states, n)
+    sensed = _SensorTables.of(layout, config, states)
     cells, node_rows, detectable = _planning_nodes(layout, config)
     return PairTables(
         scene=layout.scene,
@@ -205,19 +170,19 @@ def build_tables(layout: PairWorld, config: EnvConfig) -> PairTables:
         object_ids=layout.object_ids.copy(),
         true_changed=layout.true_changed.copy(),
         objects=EpisodeObjects.of(layout),
-        poses=np.array(poses, dtype=np.float64).reshape(x, 3),
-        facing=np.array(facing, dtype=np.int64),
-        next_state=next_state,
-        distance=distance,
-        sim_time=sim_time,
-        sim_steps=sim_steps,
-        reached=reached,
-        traj_start=traj_start,
-        traj_len=traj_len,
-        trajectories=np.concatenate(chunks) if chunks else np.zeros((0, 3)),
-        readings=readings,
-        observed=observed,
-        read_changed=read_changed,
+        poses=np.array(states.poses, dtype=np.float64).reshape(states.count, 3),
+        facing=np.array(states.facing, dtype=np.int64),
+        next_state=drives.next_state,
+        distance=drives.distance,
+        sim_time=drives.sim_time,
+        sim_steps=drives.sim_steps,
+        reached=drives.reached,
+        traj_start=drives.traj_start,
+        traj_len=drives.traj_len,
+        trajectories=drives.trajectories,
+        readings=sensed.readings,
+        observed=sensed.observed,
+        read_changed=sensed.read_changed,
         node_cells=cells,
         node_rows=node_rows,
         viewpoints=np.array(
@@ -226,6 +191,127 @@ def build_tables(layout: PairWorld, config: EnvConfig) -> PairTables:
         detectable=detectable,
         build_seconds=time.perf_counter() - t0,
     )
+
+
+#: One drive found by the exploration: what it did and the state it ends in.
+_Transition = tuple[DriveResult, int]
+
+
+@dataclass
+class _States:
+    """The states the drives reach (lists while exploring; ``count`` is ``X``).
+
+    Attributes:
+        poses: each state's rest pose; the first ``starts`` are the start poses.
+        facing: the object each state's rest pose faces (-1: a start pose).
+        transitions: per state, per object, the drive inspecting it (None: never asked).
+        starts: ``S``, the number of start poses.
+    """
+
+    poses: list[FloatArray]
+    facing: list[int]
+    transitions: list[list[_Transition | None]]
+    starts: int
+
+    @property
+    def count(self) -> int:
+        return len(self.poses)
+
+
+def _explore_states(layout: PairWorld, config: EnvConfig) -> _States:
+    """Drive from every state to every object, breadth-first over the states the drives
+    discover (a new state per (stop cell, object faced)), starting from the start poses."""
+    n = layout.num_objects
+    starts = layout.start_poses
+    states = _States([p.copy() for p in starts], [-1] * len(starts), [], len(starts))
+    index: dict[tuple[int, int], int] = {}
+    planner = layout.real_planner
+    i = 0
+    while i < len(states.poses):
+        row: list[_Transition | None] = []
+        for k in range(n):
+            if states.facing[i] == k:  # k is visited once the base faces it: never asked
+                row.append(None)
+                continue
+            drive, stop = layout.move(states.poses[i], k, config)
+            cell = planner.grid.index(*planner.grid.cell_of(stop[:2]))
+            key = (cell, k)
+            if key not in index:
+                index[key] = len(states.poses)
+                states.poses.append(stop)
+                states.facing.append(k)
+            row.append((drive, index[key]))
+        states.transitions.append(row)
+        i += 1
+    return states
+
+
+@dataclass(frozen=True)
+class _DriveTables:
+    """The (X, N) drive arrays of :class:`PairTables` and their concatenated trajectories."""
+
+    next_state: IntArray
+    distance: FloatArray
+    sim_time: FloatArray
+    sim_steps: IntArray
+    reached: BoolArray
+    traj_start: IntArray
+    traj_len: IntArray
+    trajectories: FloatArray
+
+    @classmethod
+    def of(cls, states: _States, n: int) -> _DriveTables:
+        x = states.count
+        next_state = np.full((x, n), -1, np.int64)
+        distance = np.full((x, n), np.nan)
+        sim_time = np.full((x, n), np.nan)
+        sim_steps = np.zeros((x, n), np.int64)
+        reached = np.zeros((x, n), bool)
+        traj_start = np.zeros((x, n), np.int64)
+        traj_len = np.zeros((x, n), np.int64)
+        chunks: list[FloatArray] = []
+        offset = 0
+        for i, row in enumerate(states.transitions):
+            for k, entry in enumerate(row):
+                if entry is None:
+                    continue
+                drive, ns = entry
+                distance[i, k], sim_time[i, k] = drive.distance, drive.sim_time
+                sim_steps[i, k], reached[i, k] = drive.sim_steps, drive.reached
+                next_state[i, k] = ns
+                traj_start[i, k], traj_len[i, k] = offset, len(drive.trajectory)
+                chunks.append(drive.trajectory)
+                offset += len(drive.trajectory)
+        trajectories = np.concatenate(chunks) if chunks else np.zeros((0, 3))
+        return cls(
+            next_state, distance, sim_time, sim_steps, reached, traj_start, traj_len, trajectories
+        )
+
+
+@dataclass(frozen=True)
+class _SensorTables:
+    """The (X, N) noise-free readings of :class:`PairTables` from every reached rest pose."""
+
+    readings: NDArray[np.object_]
+    observed: BoolArray
+    read_changed: BoolArray
+
+    @classmethod
+    def of(cls, layout: PairWorld, config: EnvConfig, states: _States) -> _SensorTables:
+        """``sensing="viewpoint"`` reads every object, ``"object"`` only the faced one; the
+        start poses are never sensed from (the base leaves them before its first reading)."""
+        x, n = states.count, layout.num_objects
+        readings = np.full((x, n), None, dtype=object)
+        observed = np.zeros((x, n), bool)
+        read_changed = np.zeros((x, n), bool)
+        every = config.sensing == "viewpoint"
+        for i in range(states.starts, x):
+            origin = layout.sensor_origin(states.poses[i])
+            for j in range(n) if every else (states.facing[i],):
+                r: Reading = layout.sensor.read(origin, int(layout.prior_rows[j]))
+                readings[i, j] = r
+                observed[i, j], read_changed[i, j] = r.observed, r.true_changed
+        return cls(readings, observed, read_changed)
 
 
 def _planning_nodes(layout: PairWorld, config: EnvConfig) -> tuple[IntArray, FloatArray, BoolArray]:
