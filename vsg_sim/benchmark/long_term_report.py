@@ -32,6 +32,9 @@ from vsg_sim.stats import ClusterBootstrap, difference_interval, mean_difference
 #: those that plan on a belief (each named after its belief).
 AGENTS = ("coverage", "static", "online", "history", "oracle")
 BELIEF_AGENTS = ("static", "online", "history")
+#: One colour per agent, the same in both panels of the plot (a belief is its agent's colour).
+COLOURS = {"coverage": "#7f7f7f", "static": "#1f77b4", "online": "#2ca02c",
+           "history": "#d62728", "oracle": "#9467bd"}  # fmt: skip
 #: Distance differences reported per visit (a - b).
 DISTANCE_DIFFERENCES = (
     ("online", "static"),
@@ -243,15 +246,15 @@ def plot_long_term(doc: dict[str, Any]) -> bytes:
         m = np.array([doc["distance"][str(t)][agent]["mean"] for t in visits])
         lo = np.array([doc["distance"][str(t)][agent]["low"] for t in visits])
         hi = np.array([doc["distance"][str(t)][agent]["high"] for t in visits])
-        (line,) = axes[0].plot(visits, m, marker="o", label=agent)
-        axes[0].fill_between(visits, lo, hi, alpha=0.15, color=line.get_color())
+        axes[0].plot(visits, m, marker="o", label=agent, color=COLOURS[agent])
+        axes[0].fill_between(visits, lo, hi, alpha=0.12, color=COLOURS[agent])
     axes[0].set(xlabel="visit", ylabel=f"distance to n = {doc['n']} (m)", title="Search cost")
     axes[0].legend(fontsize=8)
     if doc["prediction"]:
         pv = [int(t) for t in doc["prediction"]]
         for b in ("static", "online", "history"):
             y = [doc["prediction"][str(t)][b]["position"]["auroc_within_class"] for t in pv]
-            axes[1].plot(pv, y, marker="o", label=b)
+            axes[1].plot(pv, y, marker="o", label=b, color=COLOURS[b])
         axes[1].set(
             xlabel="visit",
             ylabel="expected within-class position AUROC",
