@@ -78,13 +78,13 @@ from vsg_sim.runtime import (
     run_journalled,
 )
 from vsg_sim.runtime.journal import file_digest
+from vsg_sim.synth.config import DEFAULT_VISITS
 
 FloatArray = NDArray[np.float64]
 
 #: The planner of an agent without a belief (the belief agents use the run's planner).
 FIXED_PLANNERS = {"coverage": "coverage", "oracle": "oracle"}
 OUTPUT_FILES = ("long_term.json", "long_term.md", "long_term.png", "long_term.rrd")
-DEFAULT_VISITS = 5
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ import sys
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from vsg_sim.benchmark import (
     QUICK_N,
@@ -34,15 +34,16 @@ from vsg_sim.benchmark import (
     run_benchmark,
 )
 from vsg_sim.benchmark.config import protocol_preset
-from vsg_sim.benchmark.long_term import DEFAULT_VISITS as LONG_TERM_VISITS
-from vsg_sim.benchmark.long_term import OUTPUT_FILES as LONG_TERM_FILES
-from vsg_sim.benchmark.long_term import LongTermConfig, run_long_term
 from vsg_sim.benchmark.protocol import CHARGES, METRICS, PROTOCOLS, SENSINGS, Protocol
 from vsg_sim.cli.common import field_default, run_command
 from vsg_sim.cli.executors import add_executor_arguments, executor_config_from_args
 from vsg_sim.data.scene import SPLITS
 from vsg_sim.planners import Need, available_planners
 from vsg_sim.runtime import RunInterrupted
+from vsg_sim.synth.config import DEFAULT_VISITS as LONG_TERM_VISITS
+
+if TYPE_CHECKING:  # the long-term run pulls in the learning stack: imported when it runs
+    from vsg_sim.benchmark.long_term import LongTermConfig
 
 #: Fields of :class:`BenchmarkConfig` that no flag sets, and why (none: every field has one).
 FIELDS_WITHOUT_FLAGS: dict[str, str] = {}
@@ -327,6 +328,8 @@ def _run_replicated(args: argparse.Namespace, config: BenchmarkConfig) -> int:
 
 def long_term_config_from_args(args: argparse.Namespace) -> LongTermConfig:
     """The :class:`LongTermConfig` of ``--visits`` and the run flags that apply to it."""
+    from vsg_sim.benchmark.long_term import LongTermConfig
+
     n = (3,) if args.n == format_n(_default("n_values")) else parse_n(args.n)
     if len(n) != 1:
         raise BenchmarkError(f"--visits takes one --n value (changes per visit), got {args.n!r}")
@@ -364,6 +367,9 @@ def long_term_config_from_args(args: argparse.Namespace) -> LongTermConfig:
 
 
 def _run_long_term(args: argparse.Namespace) -> int:
+    from vsg_sim.benchmark.long_term import OUTPUT_FILES as LONG_TERM_FILES
+    from vsg_sim.benchmark.long_term import run_long_term
+
     config = long_term_config_from_args(args)
     try:
         doc = run_long_term(config, resume=args.resume, restart=args.restart)
