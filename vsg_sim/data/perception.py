@@ -81,7 +81,9 @@ class PerceptionConfig:
       annotated objects are found in their simulated and real scenes, with small objects
       missed most; 3D instance segmentation on ScanNet-style data reaches average precisions
       of about 0.4-0.7 at 50% overlap, far lower for small classes. ``realistic``: 0.6 of
-      objects of 10 cm or less and 0.95 of objects of 1 m or more; ``poor``: 0.3 and 0.8.
+      objects of 20 cm or less (cups, small items: about
+      3% of the default set's objects) and 0.95 of objects of 1.5 m or more (large
+      furniture, walls, floors: about 40%); ``poor``: 0.3 and 0.8.
     * class confusion (``confusion``): 3DSSG (Wald et al., CVPR 2020) and its successors
       (SGFN, Wu et al., CVPR 2021; SGGpoint, ...) report object top-1 accuracies of about
       0.5-0.7 over 3RScan's 160 classes with ground-truth segments, lower on predicted
@@ -113,8 +115,8 @@ class PerceptionConfig:
     name: str
     detect_small: float = 1.0
     detect_large: float = 1.0
-    small_size: float = 0.1
-    large_size: float = 1.0
+    small_size: float = 0.2
+    large_size: float = 1.5
     confusion: float = 0.0
     centroid_sigma: float = 0.0
     extent_sigma: float = 0.0
