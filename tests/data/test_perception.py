@@ -164,9 +164,9 @@ def test_the_shipped_table_reads_and_its_bases_hold() -> None:
         cells = line.split("\t")
         if line.startswith("#") or cells[0] == "class_a":
             continue
-        a, b = (TAX.classes[TAX.class_id(x)] for x in cells[:2])
+        first, second = (TAX.classes[TAX.class_id(x)] for x in cells[:2])
         if cells[3] in ("nyu40", "rio27"):
-            assert getattr(a, cells[3]) == getattr(b, cells[3]), cells
+            assert getattr(first, cells[3]) == getattr(second, cells[3]), cells
 
 
 HEADER = "class_a\tclass_b\tweight\tbasis\n"

@@ -1,0 +1,258 @@
+"""How DeltaVSG and the class prior fare on perceived scene graphs instead of annotated ones.
+
+    python benchmarks/perception_study.py [--levels none,realistic,poor] [--seed 0] [--quick]
+        [--split test] [--data DIR] [--checkpoint C] [--out FILE.json]
+
+For each perception level of :mod:`vsg_sim.data.perception`, every reference scan of the split
+(default: test) of the default synthetic set is perceived (objects missed by size, similar
+classes confused, boxes noised, relations missed and invented; rescans stay true), and the
+shipped DeltaVSG (``Predictor.from_checkpoint()``, trained on TRUE graphs) and the class prior
+(the per-class training rates of :func:`vsg_sim.benchmark.priors.class_change_rates`, read at
+the PERCEIVED class) predict on the perceived references. Both are scored on the detected
+objects against the TRUE reference -> rescan labels (and the generator's true probabilities)
+with the project's metrics (:func:`vsg_sim.learning.expected_section.expected_section`):
+pooled and within-class AUROC (within the TRUE class) of position and instance, realised and
+expected, and the paired scene-bootstrap BCa interval of DeltaVSG minus the class prior. A
+missed object is simply not scored: the "missed changes" column is the share of the true
+changes that fall on missed objects, which no map of that level can show.
+
+Prints a markdown table; ``--out`` writes everything as JSON. ``--quick``: 200 outcome draws
+and 100 bootstrap replicates (the default: 2,000 and 1,000). The levels' figures are
+order-of-magnitude choices (the :class:`~vsg_sim.data.perception.PerceptionConfig` docstring
+says where they come from), so the table shows how the ranking and the gap behave under
+perception error of that size, not what a particular pipeline would give.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vsg_sim.benchmark.priors import class_change_rates
+from vsg_sim.data.labels import INSTANCE, POSITION, LabelConfig, pair_labels
+from vsg_sim.data.perception import (
+    PERCEPTION_LEVELS,
+    PerceptionConfig,
+    perceive_dataset,
+    perception_config,
+)
+from vsg_sim.data.reader import load_dataset
+from vsg_sim.data.scene import Dataset, Scene
+from vsg_sim.data.taxonomy import Taxonomy, default_taxonomy
+from vsg_sim.learning.dataset import TruthMapping, align_truth
+from vsg_sim.learning.evaluation import clean_json, load_truth
+from vsg_sim.learning.expected import ExpectedConfig, TruthRows
+from vsg_sim.learning.expected_section import expected_section, headline
+from vsg_sim.learning.prediction import DEFAULT_CHECKPOINT, Predictor
+from vsg_sim.synth import resolve_data_root
+
+MODEL, PRIOR = "deltavsg", "class_prior"
+#: The variabilities the table shows (state is in the JSON).
+SHOWN = ("position", "instance")
+
+
+def true_pairs(
+    scenes: Sequence[Scene], truth: TruthMapping, labels: LabelConfig
+) -> dict[str, list[tuple[Any, np.ndarray]]]:
+    """Scene id -> per rescan: the TRUE labels of every reference object and its true
+    probabilities (reference order)."""
+    out: dict[str, list[tuple[Any, np.ndarray]]] = {}
+    for scene in scenes:
+        ref = scene.scene_id
+        out[ref] = []
+        for rescan in scene.rescans:
+            lab = pair_labels(scene, ref, rescan.scan_id, labels)
+            ids, probs = truth[(ref, rescan.scan_id)]
+            out[ref].append((lab, align_truth(lab.instance_ids, np.asarray(ids), probs, ref)))
+    return out
+
+
+def perceived_rows(
+    true_scenes: Sequence[Scene],
+    perceived: Dataset,
+    pairs: dict[str, list[tuple[Any, np.ndarray]]],
+    predictor: Predictor,
+    rates: np.ndarray,
+) -> tuple[TruthRows, dict[str, np.ndarray], dict[str, Any]]:
+    """The rows (detected object, pair) with their true labels, both predictors' scores, and
+    what the perception did (detected and relabelled shares, missed changes)."""
+    cols: dict[str, list[np.ndarray]] = {k: [] for k in ("p", "y", "m", "c", "s", MODEL, PRIOR)}
+    n = {"objects": 0, "detected": 0, "relabelled": 0, "relations": 0, "perceived_relations": 0}
+    missed = np.zeros(2)
+    changes = np.zeros(2)
+    errors: list[np.ndarray] = []
+    scene_ids = tuple(s.scene_id for s in true_scenes)
+    for k, (true, seen) in enumerate(zip(true_scenes, perceived, strict=True)):
+        t, p = true.reference.objects, seen.reference.objects
+        rows = np.searchsorted(t.instance_ids, p.instance_ids)
+        prob = predictor.predict(seen.reference, to_reference=np.eye(4)).probabilities
+        n["objects"] += len(t)
+        n["detected"] += len(p)
+        n["relabelled"] += int((t.class_ids[rows] != p.class_ids).sum())
+        n["relations"] += len(true.reference.relationships)
+        n["perceived_relations"] += len(seen.reference.relationships)
+        errors.append(np.linalg.norm(p.centroids - t.centroids[rows], axis=1))
+        gone = np.ones(len(t), dtype=bool)
+        gone[rows] = False
+        for lab, p_true in pairs[true.scene_id]:
+            for j, v in enumerate((POSITION, INSTANCE)):
+                hit = lab.y[:, v] & lab.mask[:, v]
+                changes[j] += hit.sum()
+                missed[j] += (hit & gone).sum()
+            cols["p"].append(p_true[rows])
+            cols["y"].append(lab.y[rows])
+            cols["m"].append(lab.mask[rows])
+            cols["c"].append(t.class_ids[rows])
+            cols["s"].append(np.full(len(rows), k, dtype=np.int64))
+            cols[MODEL].append(prob)
+            cols[PRIOR].append(rates[p.class_ids])
+    cat = {k: np.concatenate(v) for k, v in cols.items()}
+    rows_out = TruthRows(cat["p"], cat["y"], cat["m"], cat["c"], cat["s"], scene_ids)
+    err = np.concatenate(errors)
+    stats = {
+        **n,
+        "detected_share": n["detected"] / max(n["objects"], 1),
+        "relabelled_share": n["relabelled"] / max(n["detected"], 1),
+        "relations_share": n["perceived_relations"] / max(n["relations"], 1),
+        "centroid_error_median_m": float(np.median(err)) if len(err) else 0.0,
+        "missed_changes": {
+            v: float(missed[j] / changes[j]) if changes[j] else 0.0
+            for j, v in enumerate(SHOWN)
+        },
+    }
+    return rows_out, {MODEL: cat[MODEL], PRIOR: cat[PRIOR]}, stats
+
+
+def study_level(
+    config: PerceptionConfig,
+    scenes: Sequence[Scene],
+    context: dict[str, Any],
+    expected: ExpectedConfig,
+    seed: int,
+) -> dict[str, Any]:
+    """One level: perceive, predict, score (the JSON record of the level)."""
+    tax: Taxonomy = context["taxonomy"]
+    perceived = perceive_dataset(Dataset(tuple(scenes), ""), config, seed, tax)
+    rows, scores, stats = perceived_rows(
+        scenes, perceived, context["pairs"], context["predictor"], context["rates"]
+    )
+    section = expected_section(scores, rows, expected, [(MODEL, PRIOR)])
+    return {"config": asdict(config), "perception": stats, "expected": section}
+
+
+def table(levels: dict[str, dict[str, Any]]) -> str:
+    """The markdown table: realised AUROCs (pooled, within class) and DeltaVSG - prior."""
+    head = ["level", "detected", "relabelled", "missed changes (pos / inst)"]
+    for v in SHOWN:
+        head += [f"DeltaVSG {v[:4]}", f"within", f"prior {v[:4]}"]
+    for v in SHOWN:
+        head += [f"DeltaVSG - prior {v[:4]} [95%]", f"within [95%]"]
+    lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+    for name, rec in levels.items():
+        st, sec = rec["perception"], rec["expected"]
+        rep = sec["reports"]
+        mc = st["missed_changes"]
+        cells = [name, f"{st['detected_share']:.3f}", f"{st['relabelled_share']:.3f}"]
+        cells.append(f"{mc['position']:.3f} / {mc['instance']:.3f}")
+        for v in SHOWN:
+            cells += [
+                f"{headline(rep[MODEL], v, 'auroc'):.3f}",
+                f"{headline(rep[MODEL], v, 'auroc_within_class'):.3f}",
+                f"{headline(rep[PRIOR], v, 'auroc'):.3f}",
+            ]
+        diff = sec["differences"][f"{MODEL} - {PRIOR}"]
+        for v in SHOWN:
+            for m in ("auroc", "auroc_within_class"):
+                c = diff[v][m]
+                cells.append(f"{c['diff']:+.3f} [{c['low']:+.3f}, {c['high']:+.3f}]")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def parse(argv: Sequence[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--levels", default=",".join(PERCEPTION_LEVELS))
+    parser.add_argument("--seed", type=int, default=0, help="perception seed")
+    parser.add_argument("--split", default="test", choices=("validation", "test"))
+    parser.add_argument("--quick", action="store_true", help="200 draws, 100 replicates")
+    parser.add_argument("--data", type=Path, default=None, help="(the default synthetic set)")
+    parser.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT)
+    parser.add_argument("--out", type=Path, default=None, help="write the results as JSON")
+    return parser.parse_args(argv)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parse(argv)
+    try:
+        configs = [perception_config(x.strip(), "--levels") for x in args.levels.split(",")]
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    start = time.perf_counter()
+    tax = default_taxonomy()
+    root = resolve_data_root(args.data)
+    dataset = load_dataset(root, tax)
+    truth = load_truth(root)
+    if truth is None:
+        print(f"{root}: no ground truth (not a synthetic data set?)", file=sys.stderr)
+        return 2
+    predictor = Predictor.from_checkpoint(args.checkpoint, tax)
+    labels = predictor.checkpoint.config.labels
+    scenes = dataset.split(args.split)
+    context = {
+        "taxonomy": tax,
+        "predictor": predictor,
+        "rates": class_change_rates(dataset, tax.num_classes, labels),
+        "pairs": true_pairs(scenes, truth, labels),
+    }
+    expected = ExpectedConfig(draws=200, bootstrap=100, bootstrap_draws=2) if args.quick else (
+        ExpectedConfig()
+    )  # fmt: skip
+    levels = {c.name: study_level(c, scenes, context, expected, args.seed) for c in configs}
+    pairs = sum(len(s.rescans) for s in scenes)
+    print(
+        f"{len(scenes)} {args.split} scenes, {pairs} reference -> rescan pairs of {root}; "
+        f"perception seed {args.seed}; realised AUROC against the true labels of the detected "
+        f"objects (within: within the true class); {expected.bootstrap} paired scene-bootstrap "
+        "replicates, BCa"
+    )
+    print(table(levels))
+    wall = time.perf_counter() - start
+    print(f"wall {wall:.1f} s")
+    if args.out is not None:
+        doc = {
+            "data": str(root),
+            "split": args.split,
+            "scenes": len(scenes),
+            "pairs": pairs,
+            "seed": args.seed,
+            "checkpoint": str(args.checkpoint),
+            "quick": args.quick,
+            "class_prior": "vsg_sim.benchmark.priors.class_change_rates (training split), "
+            "read at the perceived class",
+            "levels": levels,
+            "wall_s": wall,
+        }
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(clean_json(doc), indent=1, default=_plain) + "\n")
+    return 0
+
+
+def _plain(obj: Any) -> Any:
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"not JSON: {type(obj)}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
