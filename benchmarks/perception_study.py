@@ -54,7 +54,10 @@ from vsg_sim.learning.expected_section import expected_section, headline
 from vsg_sim.learning.prediction import DEFAULT_CHECKPOINT, Predictor
 from vsg_sim.synth import resolve_data_root
 
-MODEL, PRIOR = "deltavsg", "class_prior"
+MODEL, PRIOR, ON_TRUE = "deltavsg", "class_prior", "deltavsg_true_graph"
+#: The paired differences with intervals: the gap over the class prior on the perceived graph,
+#: and what perception costs DeltaVSG on the same objects.
+DIFFERENCES = ((MODEL, PRIOR), (MODEL, ON_TRUE))
 #: The variabilities the table shows (state is in the JSON).
 SHOWN = ("position", "instance")
 
@@ -79,12 +82,16 @@ def perceived_rows(
     true_scenes: Sequence[Scene],
     perceived: Dataset,
     pairs: dict[str, list[tuple[Any, np.ndarray]]],
-    predictor: Predictor,
-    rates: np.ndarray,
+    context: dict[str, Any],
 ) -> tuple[TruthRows, dict[str, np.ndarray], dict[str, Any]]:
-    """The rows (detected object, pair) with their true labels, both predictors' scores, and
+    """The rows (detected object, pair) with their true labels, the scores (DeltaVSG and the
+    class prior on the perceived graph, DeltaVSG on the true graph of the same objects), and
     what the perception did (detected and relabelled shares, missed changes)."""
-    cols: dict[str, list[np.ndarray]] = {k: [] for k in ("p", "y", "m", "c", "s", MODEL, PRIOR)}
+    predictor: Predictor = context["predictor"]
+    rates: np.ndarray = context["rates"]
+    on_true: dict[str, np.ndarray] = context["on_true"]
+    names = ("p", "y", "m", "c", "s", MODEL, PRIOR, ON_TRUE)
+    cols: dict[str, list[np.ndarray]] = {k: [] for k in names}
     n = {"objects": 0, "detected": 0, "relabelled": 0, "relations": 0, "perceived_relations": 0}
     missed = np.zeros(2)
     changes = np.zeros(2)
@@ -114,6 +121,7 @@ def perceived_rows(
             cols["s"].append(np.full(len(rows), k, dtype=np.int64))
             cols[MODEL].append(prob)
             cols[PRIOR].append(rates[p.class_ids])
+            cols[ON_TRUE].append(on_true[true.scene_id][rows])
     cat = {k: np.concatenate(v) for k, v in cols.items()}
     rows_out = TruthRows(cat["p"], cat["y"], cat["m"], cat["c"], cat["s"], scene_ids)
     err = np.concatenate(errors)
@@ -124,11 +132,10 @@ def perceived_rows(
         "relations_share": n["perceived_relations"] / max(n["relations"], 1),
         "centroid_error_median_m": float(np.median(err)) if len(err) else 0.0,
         "missed_changes": {
-            v: float(missed[j] / changes[j]) if changes[j] else 0.0
-            for j, v in enumerate(SHOWN)
+            v: float(missed[j] / changes[j]) if changes[j] else 0.0 for j, v in enumerate(SHOWN)
         },
     }
-    return rows_out, {MODEL: cat[MODEL], PRIOR: cat[PRIOR]}, stats
+    return rows_out, {k: cat[k] for k in (MODEL, PRIOR, ON_TRUE)}, stats
 
 
 def study_level(
@@ -141,24 +148,24 @@ def study_level(
     """One level: perceive, predict, score (the JSON record of the level)."""
     tax: Taxonomy = context["taxonomy"]
     perceived = perceive_dataset(Dataset(tuple(scenes), ""), config, seed, tax)
-    rows, scores, stats = perceived_rows(
-        scenes, perceived, context["pairs"], context["predictor"], context["rates"]
-    )
-    section = expected_section(scores, rows, expected, [(MODEL, PRIOR)])
+    rows, scores, stats = perceived_rows(scenes, perceived, context["pairs"], context)
+    section = expected_section(scores, rows, expected, DIFFERENCES)
     return {"config": asdict(config), "perception": stats, "expected": section}
 
 
+def _row(cells: Sequence[str]) -> str:
+    return "| " + " | ".join(cells) + " |"
+
+
 def table(levels: dict[str, dict[str, Any]]) -> str:
-    """The markdown table: realised AUROCs (pooled, within class) and DeltaVSG - prior."""
+    """Two markdown tables: what perception did and the realised AUROCs (pooled, within the
+    true class); then the paired differences with their 95% intervals."""
     head = ["level", "detected", "relabelled", "missed changes (pos / inst)"]
     for v in SHOWN:
-        head += [f"DeltaVSG {v[:4]}", f"within", f"prior {v[:4]}"]
-    for v in SHOWN:
-        head += [f"DeltaVSG - prior {v[:4]} [95%]", f"within [95%]"]
-    lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+        head += [f"{v}: DeltaVSG", "within", "prior", "DeltaVSG on true graph"]
+    lines = [_row(head), "|---" * len(head) + "|"]
     for name, rec in levels.items():
-        st, sec = rec["perception"], rec["expected"]
-        rep = sec["reports"]
+        st, rep = rec["perception"], rec["expected"]["reports"]
         mc = st["missed_changes"]
         cells = [name, f"{st['detected_share']:.3f}", f"{st['relabelled_share']:.3f}"]
         cells.append(f"{mc['position']:.3f} / {mc['instance']:.3f}")
@@ -167,13 +174,20 @@ def table(levels: dict[str, dict[str, Any]]) -> str:
                 f"{headline(rep[MODEL], v, 'auroc'):.3f}",
                 f"{headline(rep[MODEL], v, 'auroc_within_class'):.3f}",
                 f"{headline(rep[PRIOR], v, 'auroc'):.3f}",
+                f"{headline(rep[ON_TRUE], v, 'auroc'):.3f}",
             ]
-        diff = sec["differences"][f"{MODEL} - {PRIOR}"]
-        for v in SHOWN:
-            for m in ("auroc", "auroc_within_class"):
-                c = diff[v][m]
-                cells.append(f"{c['diff']:+.3f} [{c['low']:+.3f}, {c['high']:+.3f}]")
-        lines.append("| " + " | ".join(cells) + " |")
+        lines.append(_row(cells))
+    head = ["level", "difference"] + [f"{v} {m}" for v in SHOWN for m in ("AUROC", "within")]
+    lines += ["", _row(head), "|---" * len(head) + "|"]
+    for name, rec in levels.items():
+        for a, b in DIFFERENCES:
+            diff = rec["expected"]["differences"][f"{a} - {b}"]
+            cells = [name, f"{a} - {b}"]
+            for v in SHOWN:
+                for m in ("auroc", "auroc_within_class"):
+                    c = diff[v][m]
+                    cells.append(f"{c['diff']:+.3f} [{c['low']:+.3f}, {c['high']:+.3f}]")
+            lines.append(_row(cells))
     return "\n".join(lines)
 
 
@@ -212,6 +226,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         "predictor": predictor,
         "rates": class_change_rates(dataset, tax.num_classes, labels),
         "pairs": true_pairs(scenes, truth, labels),
+        "on_true": {
+            s.scene_id: predictor.predict(s.reference, to_reference=np.eye(4)).probabilities
+            for s in scenes
+        },
     }
     expected = ExpectedConfig(draws=200, bootstrap=100, bootstrap_draws=2) if args.quick else (
         ExpectedConfig()

@@ -363,3 +363,24 @@ def test_long_term_table_tiny(capsys: pytest.CaptureFixture[str]) -> None:
     assert run_main("long_term_table", *argv) == 0
     out = capsys.readouterr().out
     assert "| 1 | 3 |" in out and "online - history" in out
+
+
+def test_perception_study_tiny(
+    synthetic_root: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The three levels on the 12-scene set's test scene: level none reproduces DeltaVSG on
+    the true graphs exactly; the JSON holds every level's perception figures and intervals."""
+    out = tmp_path / "perception.json"
+    assert run_main("perception_study", "--quick", "--data", synthetic_root, "--out", out) == 0
+    text = capsys.readouterr().out
+    for row in ("| none | 1.000 | 0.000 |", "| realistic |", "| poor |"):
+        assert row in text, row
+    doc = json.loads(out.read_text())
+    assert list(doc["levels"]) == ["none", "realistic", "poor"]
+    none, poor = doc["levels"]["none"], doc["levels"]["poor"]
+    same = none["expected"]["differences"]["deltavsg - deltavsg_true_graph"]
+    assert same["position"]["auroc"]["diff"] == 0.0
+    assert poor["perception"]["detected_share"] < 1.0
+    assert none["expected"]["interval"]["method"] == "BCa"
+    assert run_main("perception_study", "--levels", "realistc") == 2
+    assert "Did you mean 'realistic'" in capsys.readouterr().err
