@@ -82,8 +82,8 @@ class PerceptionConfig:
       missed most; 3D instance segmentation on ScanNet-style data reaches average precisions
       of about 0.4-0.7 at 50% overlap, far lower for small classes. ``realistic``: 0.6 of
       objects of 20 cm or less (cups, small items: about
-      3% of the default set's objects) and 0.95 of objects of 1.5 m or more (large
-      furniture, walls, floors: about 40%); ``poor``: 0.3 and 0.8.
+      5% of the default set's test objects) and 0.95 of objects of 1.5 m or more (large
+      furniture, walls, floors: about a third); ``poor``: 0.3 and 0.8.
     * class confusion (``confusion``): 3DSSG (Wald et al., CVPR 2020) and its successors
       (SGFN, Wu et al., CVPR 2021; SGGpoint, ...) report object top-1 accuracies of about
       0.5-0.7 over 3RScan's 160 classes with ground-truth segments, lower on predicted
