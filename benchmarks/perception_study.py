@@ -194,7 +194,9 @@ def table(levels: dict[str, dict[str, Any]]) -> str:
 def parse(argv: Sequence[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--levels", default=",".join(PERCEPTION_LEVELS))
-    parser.add_argument("--seed", type=int, default=0, help="perception seed")
+    parser.add_argument(
+        "--seeds", default="0", help="comma-separated perception seeds (a table row each)"
+    )
     parser.add_argument("--split", default="test", choices=("validation", "test"))
     parser.add_argument("--quick", action="store_true", help="200 draws, 100 replicates")
     parser.add_argument("--data", type=Path, default=None, help="(the default synthetic set)")
@@ -207,6 +209,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parse(argv)
     try:
         configs = [perception_config(x.strip(), "--levels") for x in args.levels.split(",")]
+        seeds = [int(x) for x in args.seeds.split(",")]
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -234,11 +237,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     expected = ExpectedConfig(draws=200, bootstrap=100, bootstrap_draws=2) if args.quick else (
         ExpectedConfig()
     )  # fmt: skip
-    levels = {c.name: study_level(c, scenes, context, expected, args.seed) for c in configs}
+    levels: dict[str, dict[str, Any]] = {}
+    for seed in seeds:
+        for c in configs:
+            if c.is_identity and seed != seeds[0]:
+                continue  # the identity draws nothing: one row is enough
+            key = c.name if len(seeds) == 1 or c.is_identity else f"{c.name} (seed {seed})"
+            levels[key] = {"seed": seed, **study_level(c, scenes, context, expected, seed)}
     pairs = sum(len(s.rescans) for s in scenes)
     print(
         f"{len(scenes)} {args.split} scenes, {pairs} reference -> rescan pairs of {root}; "
-        f"perception seed {args.seed}; realised AUROC against the true labels of the detected "
+        f"perception seeds {args.seeds}; realised AUROC against the true labels of the detected "
         f"objects (within: within the true class); {expected.bootstrap} paired scene-bootstrap "
         "replicates, BCa"
     )
@@ -251,7 +260,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "split": args.split,
             "scenes": len(scenes),
             "pairs": pairs,
-            "seed": args.seed,
+            "seeds": seeds,
             "checkpoint": str(args.checkpoint),
             "quick": args.quick,
             "class_prior": "vsg_sim.benchmark.priors.class_change_rates (training split), "
