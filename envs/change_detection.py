@@ -34,12 +34,13 @@ from vsg_sim.envs.env_args import (
 )
 from vsg_sim.envs.episodes import EpisodeSource, default_dataset_root, pair_transform
 from vsg_sim.envs.observation import EpisodeObjects, ObservationBuilder, VariabilitySource
+from vsg_sim.envs.odometry import Odometry, episode_odometry
 from vsg_sim.envs.pair_world import PairWorld
 from vsg_sim.envs.predictions import ScanPredictions, predicted_probabilities
 from vsg_sim.envs.rendering import TopDownRenderer
 from vsg_sim.envs.robot import DriveResult
 from vsg_sim.envs.sensing import Reading, apply_noise
-from vsg_sim.envs.step_info import EpisodeTally, inspection_info, noop_info
+from vsg_sim.envs.step_info import EpisodeTally, inspection_info, noop_info, odometry_info
 from vsg_sim.envs.tables import PairTables, TableCache, build_tables
 
 FloatArray = NDArray[np.float64]
@@ -139,6 +140,8 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
 
     ## Version History
 
+    * v0 (issue 24, default episodes unchanged): opt-in odometry drift
+      (``EnvConfig.odometry``; the sensor at the true pose, ``robot_pose`` the believed one).
     * v0 (issue 23, default episodes unchanged): opt-in ``episodic_drives`` (drives start
       and end at rest poses, ``start_poses`` start poses per pair); ``backend="tables"``;
       ``make_vec`` gives the batched env.
@@ -185,7 +188,9 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         self._objects: EpisodeObjects | None = None
         self._start = 0  # which start pose of the pair
         self._state = 0  # tables backend: the rest pose's state
-        self._pose = np.zeros(3)  # (3,) the pose the base is at (a rest pose when episodic)
+        self._pose = np.zeros(3)  # (3,) the pose the base believes it is at (rest when episodic)
+        self._true_pose = self._pose  # (3,) where it is: the same but for odometry drift
+        self._odometry: Odometry | None = None  # this episode's drift (None: no noise)
         self._plan_xy = np.zeros(2)  # mujoco backend: where viewpoints are planned from
         self._renderer = TopDownRenderer()
         self._n_required = 0
@@ -241,6 +246,8 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
             self._place_base_on_random_cell()
         else:
             self._place_base_at_start_pose()
+        self._true_pose = self._pose  # the drift starts at zero
+        self._odometry = episode_odometry(self.config.odometry, self.np_random)
         self._clear_progress()
         self._variability = self._predicted(pair.scene, pair.prior_id, pair.object_ids)
         info = {
@@ -323,9 +330,9 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
             return drive, self._tables.poses[self._state].copy()
         layout = self._require_layout()
         if not self.config.episodic_drives:  # the default: drive on from where the base is
-            drive = layout.drive_to(layout.inspection_xy(k, self._start_xy, self.config))
-            return drive, layout.base.pose()
-        return layout.move(self._pose, k, self.config)
+            xy = layout.inspection_xy(k, self._start_xy, self.config)
+            return layout.drive_to(xy, self._odometry), layout.base.pose()
+        return layout.move(self._true_pose, k, self.config, self._odometry)
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         pair = self._pair()
@@ -340,7 +347,9 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
                 raise InvalidActionError(masked)
             return self._noop_step(action)
         start = self._pose.copy()
-        drive, self._pose = self._move(k)
+        drive, self._true_pose = self._move(k)
+        odometry = self._odometry  # the observation and planners get the believed pose
+        self._pose = self._true_pose if odometry is None else odometry.believed(self._true_pose)
         sensed = self._sense(k)
         for j, r in sensed:
             # viewpoint sensing: what the camera saw counts as inspected (masked from now on)
@@ -360,6 +369,8 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         info = inspection_info(
             self._tally(), drive, int(pair.object_ids[k]), tuple(sensed), start_pose=start
         )
+        if odometry is not None:
+            info.update(odometry_info(odometry, drive, self._true_pose, self.config.episodic_drives))
         return self._obs(), -drive.distance, terminated, truncated, info
 
     def _sense(self, k: int) -> list[tuple[int, Reading]]:
@@ -384,7 +395,7 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         layout = self._require_layout()
         if not self.config.episodic_drives:  # the default: the sensor site where the base is
             return layout.sensor.read(layout.base.sensor_origin(), int(layout.prior_rows[j]))
-        return layout.sensor.read(layout.sensor_origin(self._pose), int(layout.prior_rows[j]))
+        return layout.sensor.read(layout.sensor_origin(self._true_pose), int(layout.prior_rows[j]))
 
     def _episode_end(self) -> tuple[bool, bool]:
         n_obj = self._pair().num_objects
@@ -453,9 +464,15 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
 
     @property
     def robot_pose(self) -> FloatArray:
-        """(3,) x, y, yaw of the base (at rest between steps)."""
+        """(3,) x, y, yaw of the base (at rest between steps), as it believes (odometry)."""
         self._pair()
         return self._pose.copy()
+
+    @property
+    def true_robot_pose(self) -> FloatArray:
+        """(3,) where the base truly is (ground truth: ``robot_pose`` but for odometry drift)."""
+        self._pair()
+        return self._true_pose.copy()
 
     @property
     def variability(self) -> FloatArray | None:

@@ -10,6 +10,7 @@ from typing import Any, Literal
 from vsg_sim.data.labels import LabelConfig
 from vsg_sim.data.scene import SPLITS, Split
 from vsg_sim.envs.navigation import NavConfig
+from vsg_sim.envs.odometry import OdometryConfig
 from vsg_sim.envs.robot import RobotConfig
 from vsg_sim.envs.sensing import SensorConfig
 from vsg_sim.envs.world import WorldConfig
@@ -80,6 +81,12 @@ class EnvConfig:
         observation: ``"dict"`` (default): a ``Dict`` of padded per-object arrays;
             ``"flat"``: one float32 vector (``M`` rows of per-object features, then globals;
             layout in :mod:`vsg_sim.envs.observation`) for MLP policies.
+        odometry: the base's dead-reckoning drift (:class:`~vsg_sim.envs.odometry.OdometryConfig`:
+            ``translation_noise`` m and ``rotation_noise`` rad of drift per metre driven;
+            default 0: none). With drift the base plans, steers and observes by its believed
+            pose while the sensor sits at its true pose (:mod:`vsg_sim.envs.odometry`);
+            ``backend="tables"`` refuses it. The sensor's false positive / negative rates are
+            ``sensor.false_positive_rate`` and ``sensor.false_negative_rate``.
         world, robot, sensor, nav, labels: the parts' configs.
     """
 
@@ -104,6 +111,7 @@ class EnvConfig:
     world: WorldConfig = field(default_factory=WorldConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
     sensor: SensorConfig = field(default_factory=SensorConfig)
+    odometry: OdometryConfig = field(default_factory=OdometryConfig)
     nav: NavConfig = field(default_factory=NavConfig)
     labels: LabelConfig = field(default_factory=LabelConfig)
 
@@ -163,6 +171,11 @@ class EnvConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not (isinstance(v, int) and v >= 1):
                 raise ValueError(f"EnvConfig.{name} must be an int >= 1, got {v!r}")
+        for name, kind in (("sensor", SensorConfig), ("odometry", OdometryConfig)):
+            if not isinstance(getattr(self, name), kind):
+                raise ValueError(
+                    f"EnvConfig.{name} must be a {kind.__name__}, got {getattr(self, name)!r}"
+                )
         if abs(self.sensor.epsilon - self.labels.epsilon) > 1e-12:
             raise ValueError(
                 f"EnvConfig: sensor epsilon {self.sensor.epsilon} differs from the labels' "

@@ -63,6 +63,12 @@ def resolve_config(
             )
         # the tables backend always runs episodic drives (documented in EnvConfig)
         resolved = replace(resolved, episodic_drives=True)
+    if backend == "tables" and resolved.odometry.noisy:
+        raise ValueError(
+            f"backend='tables' cannot run odometry noise (EnvConfig.odometry={resolved.odometry}): "
+            "its drives are tabulated from finitely many rest poses and drift makes the poses "
+            "continuous; use backend='mujoco' (episodic or not), or odometry rates of 0"
+        )
     return resolved
 
 

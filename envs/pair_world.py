@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 from vsg_sim.data.scene import Scene
 from vsg_sim.envs.config import EnvConfig, EpisodeError
 from vsg_sim.envs.navigation import GridPlanner, Viewpoint, build_grid, find_viewpoint
+from vsg_sim.envs.odometry import Odometry
 from vsg_sim.envs.robot import Base, DriveResult
 from vsg_sim.envs.sensing import ChangeSensor, RayCaster
 from vsg_sim.envs.world import (
@@ -166,19 +167,28 @@ class PairWorld:
             goal = near
         return int(goal)
 
-    def drive_to(self, goal_xy: FloatArray) -> DriveResult:
+    def drive_to(self, goal_xy: FloatArray, odometry: Odometry | None = None) -> DriveResult:
         """Plan on the realised grid and drive the base there from where it is (simulated; the
-        default, non-episodic drive: the simulation state carries over)."""
+        default, non-episodic drive: the simulation state carries over).
+
+        With ``odometry`` (noisy) the base plans from where it believes it is and steers by
+        its belief (the path shifted by minus the error), then the drive's drift is drawn."""
         planner = self.real_planner
         base = self.base
         here = base.pose()[:2]
+        offset = None if odometry is None else odometry.error[:2].copy()
+        if offset is not None:
+            here = here + offset
         goal = self.reachable_goal(here, goal_xy)
-        if goal is None:
-            return base.drive(np.zeros((0, 2)))
-        path = planner.path(here, goal)
+        path = None if goal is None else planner.path(here, goal)
         if path is None:
-            return base.drive(np.zeros((0, 2)))
-        return base.drive(path[1:] if len(path) > 1 else path)
+            drive = base.drive(np.zeros((0, 2)))
+        else:
+            wps = path[1:] if len(path) > 1 else path
+            drive = base.drive(wps if offset is None else wps - offset)
+        if odometry is not None:
+            odometry.drift(drive.distance)
+        return drive
 
     def rest(self, pose: FloatArray) -> None:
         """Put the simulation in the state of the base at rest at (3,) ``pose``: every hidden
@@ -187,7 +197,9 @@ class PairWorld:
         mujoco.mj_resetData(self.world.model, self.world.data)
         self.base.set_pose(pose)
 
-    def move(self, pose: FloatArray, k: int, config: EnvConfig) -> tuple[DriveResult, FloatArray]:
+    def move(
+        self, pose: FloatArray, k: int, config: EnvConfig, odometry: Odometry | None = None
+    ) -> tuple[DriveResult, FloatArray]:
         """Drive from rest pose (3,) ``pose`` to inspect object ``k``; the base settles after
         (the episodic drive, ``EnvConfig.episodic_drives``).
 
@@ -198,19 +210,30 @@ class PairWorld:
         turn on the spot: it adds no distance). The returned trajectory (K + 2, 3) is the
         drive's, then that rest pose; the simulation is left at rest there.
 
+        With ``odometry`` (noisy) ``pose`` is the TRUE rest pose; the base plans, steers and
+        settles by its belief (``true + odometry.error``; the drive's drift is drawn after the
+        drive, before it settles) and the rest pose returned is the true one.
+
         Returns:
-            (the drive, (3,) the rest pose after it).
+            (the drive, (3,) the (true) rest pose after it).
         """
         self.rest(pose)
         planner = self.real_planner
         here = np.asarray(pose[:2], dtype=np.float64)
+        offset = None if odometry is None else odometry.error[:2].copy()
+        if offset is not None:
+            here = here + offset  # where the base believes it starts
         goal = self.reachable_goal(here, self.inspection_xy(k, self.plan_xy(), config))
         path = None if goal is None else planner.path(here, goal)
         if path is None:
             drive = self.base.drive(np.zeros((0, 2)))
         else:
-            drive = self.base.drive(path[1:] if len(path) > 1 else path)
+            wps = path[1:] if len(path) > 1 else path
+            drive = self.base.drive(wps if offset is None else wps - offset)
         end = drive.trajectory[-1, :2]
+        if odometry is not None:
+            odometry.drift(drive.distance)
+            end = end + odometry.error[:2]  # where the base believes it stopped
         if drive.reached and goal is not None and path is not None:
             cell = goal
         else:
@@ -221,6 +244,8 @@ class PairWorld:
         target = self.prior.centroids[self.prior_rows[k], :2]
         yaw = math.atan2(float(target[1] - xy[1]), float(target[0] - xy[0]))
         stop = np.array([xy[0], xy[1], yaw], dtype=np.float64)
+        if odometry is not None:
+            stop = odometry.true_of(stop)  # settled where it believes the cell centre is
         self.base.set_pose(stop)
         traj = np.concatenate([drive.trajectory, stop[None, :]])
         return replace(drive, trajectory=traj), stop

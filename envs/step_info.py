@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from vsg_sim.envs.odometry import Odometry
 from vsg_sim.envs.robot import DriveResult
 from vsg_sim.envs.sensing import Reading
 
@@ -86,4 +87,18 @@ def noop_info(tally: EpisodeTally, action: Any, penalty: float, pose: FloatArray
     }
 
 
-__all__ = ["EpisodeTally", "as_tuples", "inspection_info", "noop_info"]
+def odometry_info(
+    odometry: Odometry, drive: DriveResult, true_pose: FloatArray, settled: bool
+) -> dict[str, Any]:
+    """The keys an inspection's ``info`` adds under odometry drift (``settled``: the drive's
+    trajectory ends with its rest pose, ``episodic_drives``): the true and believed pose
+    after the step, the believed trajectory along ``drive``'s true one, the error now."""
+    return {
+        "true_pose": np.asarray(true_pose, dtype=np.float64).copy(),
+        "believed_pose": odometry.believed(true_pose),
+        "believed_trajectory": as_tuples(odometry.believed_trajectory(drive.trajectory, settled)),
+        "odometry_error": odometry.error.copy(),
+    }
+
+
+__all__ = ["EpisodeTally", "as_tuples", "inspection_info", "noop_info", "odometry_info"]
