@@ -68,8 +68,8 @@ class SensorConfig:
                 raise ValueError(f"SensorConfig.{name} must be a positive number, got {v!r}")
         for name in ("false_positive_rate", "false_negative_rate"):
             v = getattr(self, name)
-            if not (isinstance(v, int | float) and 0.0 <= v <= 1.0):
-                raise ValueError(f"SensorConfig.{name} must be in [0, 1], got {v!r}")
+            if isinstance(v, bool) or not (isinstance(v, int | float) and 0.0 <= v <= 1.0):
+                raise ValueError(f"SensorConfig.{name} must be a number in [0, 1], got {v!r}")
 
     @property
     def noisy(self) -> bool:
