@@ -370,7 +370,9 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
             self._tally(), drive, int(pair.object_ids[k]), tuple(sensed), start_pose=start
         )
         if odometry is not None:
-            info.update(odometry_info(odometry, drive, self._true_pose, self.config.episodic_drives))
+            info.update(
+                odometry_info(odometry, drive, self._true_pose, self.config.episodic_drives)
+            )
         return self._obs(), -drive.distance, terminated, truncated, info
 
     def _sense(self, k: int) -> list[tuple[int, Reading]]:

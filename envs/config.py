@@ -174,7 +174,7 @@ class EnvConfig:
         for name, kind in (("sensor", SensorConfig), ("odometry", OdometryConfig)):
             if not isinstance(getattr(self, name), kind):
                 raise ValueError(
-                    f"EnvConfig.{name} must be a {kind.__name__}, got {getattr(self, name)!r}"
+                    f"EnvConfig.{name} must be of type {kind.__name__}, got {getattr(self, name)!r}"
                 )
         if abs(self.sensor.epsilon - self.labels.epsilon) > 1e-12:
             raise ValueError(

@@ -36,6 +36,9 @@ class EnvInspector:
     Attributes:
         sim_steps: MuJoCo steps so far in the episode (the env's ``total_sim_steps``).
         false_detections: sensor reports of changes that did not happen, so far.
+        believed_trajectory: under odometry drift (``EnvConfig.odometry``), the poses the
+            base believed it went through, leg by leg (``info["believed_trajectory"]``);
+            empty without drift.
     """
 
     def __init__(self, env: Any, reveal_labels: bool = False) -> None:
@@ -43,6 +46,9 @@ class EnvInspector:
         self.reveal_labels = reveal_labels
         self.sim_steps = 0
         self.false_detections = 0
+        self.believed_trajectory: list[Pose] = []
+        config = getattr(env, "config", None)
+        self._drift = bool(config is not None and config.odometry.noisy)
 
     def start(self) -> tuple[Pose, ...]:
         return ()  # the first leg's trajectory begins at the start pose
@@ -50,6 +56,8 @@ class EnvInspector:
     def inspect(self, target: int) -> Inspection:
         _, _, terminated, truncated, info = self.env.step(target)
         self.sim_steps = int(info["total_sim_steps"])
+        if self._drift:
+            self.believed_trajectory.extend(info.get("believed_trajectory", info["trajectory"]))
         readings = info.get("sensed") or ((target, info["reading"]),)
         sensed = tuple((int(j), bool(r.changed)) for j, r in readings)
         if self.reveal_labels:

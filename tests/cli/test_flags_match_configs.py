@@ -104,6 +104,10 @@ BENCHMARK_REACH: Reach = {
     "record_pairs": (["--record-pairs", "0"], 0),
     "out": (["--out", "elsewhere"], Path("elsewhere")),
     "protocol": (["--protocol", "paper"], PROTOCOLS["paper"]),
+    "odometry_translation_noise": (["--odometry-noise", "0.02"], 0.02),
+    "odometry_rotation_noise": (["--odometry-yaw-noise", "0.01"], 0.01),
+    "false_positive_rate": (["--false-positive-rate", "0.1"], 0.1),
+    "false_negative_rate": (["--false-negative-rate", "0.2"], 0.2),
 }
 
 SYNTH_REACH: Reach = {

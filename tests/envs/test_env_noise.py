@@ -124,7 +124,9 @@ def test_the_sensor_reads_from_the_true_pose(dataset: Dataset) -> None:
             origin = layout.sensor_origin(env.true_robot_pose)
             want = layout.sensor.read(origin, int(layout.prior_rows[int(k)]))
             _same(info["reading"], want, f"seed {seed} object {k}")
-            moved = max(moved, float(np.linalg.norm(env.true_robot_pose[:2] - clean.robot_pose[:2])))
+            moved = max(
+                moved, float(np.linalg.norm(env.true_robot_pose[:2] - clean.robot_pose[:2]))
+            )
     assert moved > 0.05
 
 
@@ -210,7 +212,7 @@ def test_odometry_config_round_trips_and_bad_parts_are_refused(dataset: Dataset)
     cfg = EnvConfig(odometry=DRIFT)
     assert EnvConfig.from_dict(cfg.to_dict()) == cfg
     assert cfg.to_dict()["odometry"] == {"translation_noise": 0.05, "rotation_noise": 0.02}
-    with pytest.raises(ValueError, match="EnvConfig.odometry must be a OdometryConfig"):
+    with pytest.raises(ValueError, match=r"EnvConfig\.odometry must be of type OdometryConfig"):
         EnvConfig(odometry=0.1)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match=r"backend='tables' cannot run odometry noise"):
         VSGChangeDetectionEnv(dataset, backend="tables", odometry=DRIFT)

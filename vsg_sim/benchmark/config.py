@@ -9,6 +9,7 @@ move them around; :func:`episode_to_json` / :func:`episode_from_json` are their 
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -37,6 +38,11 @@ CEILING_PLANNER = "bayes_optimal_true_prob"
 #: trial is a second denominator of the achievable saving.
 JOINT_CEILING_PLANNER = "bayes_optimal_joint_true"
 QUICK_PAIRS = 8
+#: The noise fields (issue 24): left out of the journal fingerprint while 0, so that runs
+#: journalled before them resume.
+ODOMETRY_FIELDS = ("odometry_translation_noise", "odometry_rotation_noise")
+SENSOR_FIELDS = ("false_positive_rate", "false_negative_rate")
+NOISE_FIELDS = ODOMETRY_FIELDS + SENSOR_FIELDS
 QUICK_N = (1, 2, 3)
 
 
@@ -65,6 +71,15 @@ class BenchmarkConfig:
         out: output folder.
         protocol: which changes count, how tours are planned and charged, what is sensed
             (:class:`~vsg_sim.benchmark.protocol.Protocol`; presets in ``PROTOCOLS``).
+        odometry_translation_noise, odometry_rotation_noise: the base's odometry drift, m and
+            rad per metre driven (``EnvConfig.odometry``, :mod:`vsg_sim.envs.odometry`;
+            default 0: none). The base plans and steers by its believed pose, the sensor
+            senses from the true one; the recording shows both paths.
+        false_positive_rate, false_negative_rate: the change sensor's error rates
+            (``SensorConfig``; default 0: a noise-free sensor).
+
+    Every noise rate at 0 (the default) is the run before issue 24: the same episodes and
+    figures, the same journal fingerprint.
     """
 
     data: Path | None = None
@@ -79,6 +94,10 @@ class BenchmarkConfig:
     record_pairs: int = 8
     out: Path = Path("runs/benchmark")
     protocol: Protocol = PROTOCOLS["default"]
+    odometry_translation_noise: float = 0.0
+    odometry_rotation_noise: float = 0.0
+    false_positive_rate: float = 0.0
+    false_negative_rate: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.planners:
@@ -103,6 +122,48 @@ class BenchmarkConfig:
         if self.record_pairs < 0:
             raise BenchmarkError(f"record_pairs must be >= 0, got {self.record_pairs}")
         object.__setattr__(self, "n_values", tuple(sorted(set(self.n_values))))
+        self._check_noise()
+
+    def _check_noise(self) -> None:
+        """The noise rates are valid, and act under the protocol (clear errors if not)."""
+        for name in ODOMETRY_FIELDS:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not (
+                isinstance(v, int | float) and math.isfinite(v) and v >= 0
+            ):
+                raise BenchmarkError(f"{name} must be a finite number >= 0, got {v!r}")
+        for name in SENSOR_FIELDS:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not (isinstance(v, int | float) and 0 <= v <= 1):
+                raise BenchmarkError(f"{name} must be a number in [0, 1], got {v!r}")
+        if self.protocol.sensing == "label" and any(getattr(self, n) for n in SENSOR_FIELDS):
+            raise BenchmarkError(
+                "false_positive_rate / false_negative_rate need a sensor: the protocol's "
+                "sensing 'label' reveals the labels (use sensing 'object' or 'viewpoint')"
+            )
+        if not self.protocol.steps_env and any(getattr(self, n) for n in ODOMETRY_FIELDS):
+            raise BenchmarkError(
+                "odometry noise needs a base that drives: this protocol plans and senses on "
+                "the map alone (use metric 'driven' or a sensing other than 'label')"
+            )
+
+    def env_noise(self) -> dict[str, Any]:
+        """The env options of the noise rates: ``{}`` when every rate is 0 (the default env)."""
+        from vsg_sim.envs.odometry import OdometryConfig
+
+        out: dict[str, Any] = {}
+        if any(getattr(self, n) for n in ODOMETRY_FIELDS):
+            out["odometry"] = OdometryConfig(
+                self.odometry_translation_noise, self.odometry_rotation_noise
+            )
+        if any(getattr(self, n) for n in SENSOR_FIELDS):
+            from vsg_sim.envs.sensing import SensorConfig
+
+            out["sensor"] = SensorConfig(
+                false_positive_rate=self.false_positive_rate,
+                false_negative_rate=self.false_negative_rate,
+            )
+        return out
 
     def needs(self, need: Need) -> bool:
         """Some planner of the run declares ``need``."""
@@ -145,6 +206,9 @@ class EpisodeResult:
     sim_steps: int
     wall_s: float
     trajectory: list[tuple[float, float, float]] = field(default_factory=list, repr=False)
+    #: under odometry drift: the poses the base believed it went through (recorded pairs
+    #: only; empty otherwise); ``trajectory`` is the true path.
+    believed_trajectory: list[tuple[float, float, float]] = field(default_factory=list, repr=False)
     #: what the planner reported of its episode (``Planner.episode_info``), e.g. whether the
     #: Bayes-optimal DP was exact; empty for most planners (and then not written).
     info: dict[str, Any] = field(default_factory=dict)
@@ -171,6 +235,7 @@ def episode_to_json(r: EpisodeResult) -> dict[str, Any]:
     """An episode as written to ``results.json`` (no trajectory, rounded)."""
     d = asdict(r)
     d.pop("trajectory")
+    d.pop("believed_trajectory")
     if not d["info"]:
         d.pop("info")  # most planners report nothing: results.json stays as before
     d["distance"] = round(d["distance"], 4)

@@ -180,6 +180,7 @@ class WorkerContext:
             cache_size=0,
             sensing="viewpoint" if config.protocol.sensing == "viewpoint" else "object",
             scan_transforms=loaded.scan_transforms,
+            **config.env_noise(),  # none at the default rates: the env before issue 24
         )
         self.dataset = loaded.dataset
         self.predictor = loaded.predictor
@@ -325,6 +326,7 @@ def run_pair(context: WorkerContext, job: PairJob) -> list[EpisodeResult]:
             result = run_trial_episode(context, job, n, planner, seed)
             if not job.record:
                 result.trajectory = []
+                result.believed_trajectory = []
             out.append(result)
     return out
 
@@ -411,6 +413,7 @@ def trial_episode(
         sim_steps=env_inspector.sim_steps if env_inspector else 0,
         wall_s=time.perf_counter() - t0,
         trajectory=trace.trajectory,
+        believed_trajectory=env_inspector.believed_trajectory if env_inspector else [],
         info=trace.info,
     )
     return result, trace

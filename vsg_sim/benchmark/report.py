@@ -51,12 +51,21 @@ def _pct(x: float) -> str:
     return "-" if x is None or not np.isfinite(x) else f"{100 * x:.1f}%"
 
 
+def _noise_line(noise: dict[str, float] | None) -> list[str]:
+    """The run's noise rates in words (nothing for a noise-free run)."""
+    if not noise:
+        return []
+    words = ", ".join(f"{k.replace('_', ' ')} {v:g}" for k, v in noise.items())
+    return [f"Noise (issue 24; odometry per metre driven): {words}.", ""]
+
+
 def format_benchmark_summary(summary: dict[str, Any], config: BenchmarkConfig) -> str:
     """The Markdown tables of the benchmark: distances per n, against Coverage, comparisons."""
     paid = "driven" if config.protocol.metric == "driven" else "charged"
     lines = [
         f"Protocol `{protocol_preset(config.protocol)}`: {config.protocol.describe()}.",
         "",
+        *_noise_line(summary.get("noise")),
         f"Trials: {summary['trials']} (pair, n) on {summary['pairs']} pairs{_of_scenes(summary)} "
         f"of the {config.split} split, "
         f"{summary['episodes']} episodes, seed {config.seed}. `*` reads ground truth.",
@@ -389,6 +398,11 @@ def write_benchmark_recording(
                     for k, e in eps.items()
                 },
                 distances={k: np.asarray(e.distance_to_change) for k, e in eps.items()},
+                believed={
+                    k: np.asarray(e.believed_trajectory, dtype=np.float64).reshape(-1, 3)
+                    for k, e in eps.items()
+                    if e.believed_trajectory
+                },
             )
         )
     path = config.out / "benchmark.rrd"

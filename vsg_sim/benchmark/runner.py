@@ -45,6 +45,7 @@ from dataclasses import asdict, replace
 from typing import Any
 
 from vsg_sim.benchmark.config import (
+    NOISE_FIELDS,
     BenchmarkConfig,
     BenchmarkError,
     EpisodeResult,
@@ -89,6 +90,7 @@ PAIR_CODEC: TaskCodec[PairJob, list[EpisodeResult]] = TaskCodec(
                 **e,
                 "distance_to_change": [float(x) for x in e["distance_to_change"]],
                 "trajectory": [tuple(p) for p in e.get("trajectory", [])],
+                "believed_trajectory": [tuple(p) for p in e.get("believed_trajectory", [])],
             }
         )
         for e in rows
@@ -161,7 +163,11 @@ def config_fingerprint(config: BenchmarkConfig, root: str) -> tuple[str, dict[st
     them (a regenerated data set or a retrained model at the same path is another run)."""
     from vsg_sim.learning.prediction import DEFAULT_CHECKPOINT
 
-    options = {k: v for k, v in asdict(config).items() if k not in NEUTRAL_OPTIONS}
+    options = {
+        k: v
+        for k, v in asdict(config).items()
+        if k not in NEUTRAL_OPTIONS and not (k in NOISE_FIELDS and v == 0)
+    }
     options["data"] = str(root)
     options["data_index_sha256"] = file_digest(f"{root}/3RScan.json")
     if config.needs(Need.MODEL_PROBABILITIES):

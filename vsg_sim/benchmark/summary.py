@@ -17,6 +17,7 @@ from vsg_sim.benchmark import metrics as bm
 from vsg_sim.benchmark.config import (
     CEILING_PLANNER,
     JOINT_CEILING_PLANNER,
+    NOISE_FIELDS,
     OWN_PLANNER,
     BenchmarkConfig,
     EpisodeResult,
@@ -64,6 +65,9 @@ def summarise(results: Sequence[EpisodeResult], config: BenchmarkConfig) -> dict
             for p in planners
         },
     }
+    noise = {n: getattr(config, n) for n in NOISE_FIELDS if getattr(config, n)}
+    if noise:  # only with noise: noise-free summaries stay as before issue 24
+        out["noise"] = noise
     if "coverage" in table:
         out["vs_coverage"] = _vs_coverage(table, planners, boot)
     if OWN_PLANNER in table and "vsg" in table:

@@ -98,7 +98,41 @@ def build_parser() -> argparse.ArgumentParser:
             "protocol", "what counts and how it is paid (a preset, then single switches over it)"
         )
     )
+    _add_noise_arguments(
+        parser.add_argument_group(
+            "noise",
+            "localisation and sensing errors (issue 24; default 0: none, the figures before it)",
+        )
+    )
     return parser
+
+
+#: The noise flags and the BenchmarkConfig field each sets.
+NOISE_FLAGS = {
+    "--odometry-noise": "odometry_translation_noise",
+    "--odometry-yaw-noise": "odometry_rotation_noise",
+    "--false-positive-rate": "false_positive_rate",
+    "--false-negative-rate": "false_negative_rate",
+}
+
+
+def _add_noise_arguments(group: argparse._ArgumentGroup) -> None:
+    """One flag per noise field of :class:`BenchmarkConfig`, its default the field's."""
+    helps = {
+        "odometry_translation_noise": "std of the base's x and y odometry drift per metre "
+        "driven (m/m); the base plans by its believed pose, senses from the true one",
+        "odometry_rotation_noise": "std of the base's yaw odometry drift per metre driven (rad/m)",
+        "false_positive_rate": "probability that an observed unchanged object is reported changed",
+        "false_negative_rate": "probability that an observed change is reported unchanged",
+    }
+    for flag, name in NOISE_FLAGS.items():
+        group.add_argument(
+            flag,
+            dest=name,
+            type=float,
+            default=_default(name),
+            help=f"{helps[name]} ({_default(name)})",
+        )
 
 
 def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
@@ -269,6 +303,7 @@ def config_from_args(args: argparse.Namespace) -> BenchmarkConfig:
         record_pairs=args.record_pairs,
         out=args.out,
         protocol=protocol_from_args(args),
+        **{name: getattr(args, name) for name in NOISE_FLAGS.values()},
     )
     if args.quick:
         config = replace(
@@ -339,6 +374,7 @@ def long_term_config_from_args(args: argparse.Namespace) -> LongTermConfig:
             ("--policy", args.policy is not None),
             ("--data-seeds", args.data_seeds is not None),
             ("--protocol", args.protocol != "default" or args.changes or args.metric),
+            *((flag, bool(getattr(args, name))) for flag, name in NOISE_FLAGS.items()),
         )
         if given
     ]

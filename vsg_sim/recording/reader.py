@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from vsg_sim.recording.writer import (
+    BELIEVED,
     CAPTION,
     CHANGES,
     CURVES_EPISODE,
@@ -44,6 +45,8 @@ class RecordingSummary:
         origins: episode -> (3,) the floor centre the view is shifted to (scan frame).
         trajectories: (episode, planner) -> (T, 3) path points as stored (scan frame, z the
             drawing height just above the floor).
+        believed: (episode, planner) -> (T, 3) the believed paths (odometry drift; empty
+            for a recording without drift), stored as ``trajectories``.
         curves: (episode, planner) -> (K,) distance when the k-th change was found.
         mean_curves: planner -> (K,) mean over the recorded episodes.
         summary_markdown: the benchmark summary text.
@@ -59,6 +62,7 @@ class RecordingSummary:
     origins: dict[int, np.ndarray]
     trajectories: dict[tuple[int, str], np.ndarray]
     curves: dict[tuple[int, str], np.ndarray]
+    believed: dict[tuple[int, str], np.ndarray]
     mean_curves: dict[str, np.ndarray]
     summary_markdown: str
     has_blueprint: bool
@@ -90,6 +94,7 @@ class _Contents:
         self.captions: set[int] = set()
         self.paths_logged: set[tuple[int, str]] = set()
         self.trajectories: dict[tuple[int, str], np.ndarray] = {}
+        self.believed: dict[tuple[int, str], np.ndarray] = {}
         self.curves: dict[tuple[int, str], np.ndarray] = {}
         self.means: dict[str, np.ndarray] = {}
 
@@ -133,6 +138,11 @@ class _Contents:
                     self.trajectories[(e, planner)] = np.asarray(strips[0], dtype=np.float64)
             for e, _ in rows("Clear:is_recursive"):
                 self.paths_logged.add((e, planner))
+        elif entity.startswith(f"/{BELIEVED}/"):
+            planner = entity.rsplit("/", 1)[1]
+            for e, strips in rows("LineStrips3D:strips"):
+                if strips:
+                    self.believed[(e, planner)] = np.asarray(strips[0], dtype=np.float64)
         elif entity.startswith(f"/{CURVES_EPISODE}/"):
             planner = entity.rsplit("/", 1)[1]
             for e, cell in rows("BarChart:values"):
@@ -221,6 +231,7 @@ def read_recording(path: Path | str) -> RecordingSummary:
         origins={e: contents.origins[e] for e in episodes},
         trajectories=dict(sorted(contents.trajectories.items())),
         curves=dict(sorted(contents.curves.items())),
+        believed=dict(sorted(contents.believed.items())),
         mean_curves={p: contents.means[p] for p in planners if p in contents.means},
         summary_markdown=contents.summary,
         has_blueprint=has_blueprint,

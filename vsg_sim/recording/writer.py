@@ -15,6 +15,8 @@ cursor shows the selected episode everywhere at once. Entity paths (constants be
     world/episode/start           the start pose all planners share
     world/episode/paths/<p>       the path planner <p> drove, just above the floor
     world/episode/headings/<p>    the base's heading along that path (an arrow every metre)
+    world/episode/believed/<p>    under odometry drift only (issue 24): the path planner <p>
+                                  believed it drove (thin, pale); ``paths/<p>`` is the true one
     curves/episode/<p>            bars: distance driven when the k-th change was found
     curves/mean/<p>               static bars: the mean of those over the recorded episodes
     text/episode                  the selected episode in words (Markdown)
@@ -61,6 +63,7 @@ CHANGES = f"{SCENE}/changes"
 START = f"{SCENE}/start"
 PATHS = f"{SCENE}/paths"
 HEADINGS = f"{SCENE}/headings"
+BELIEVED = f"{SCENE}/believed"
 CURVES = "curves"
 CURVES_EPISODE = "curves/episode"
 CURVES_MEAN = "curves/mean"
@@ -73,6 +76,9 @@ SUMMARY = "text/summary"
 PATH_LIFT = 0.03
 PATH_STEP = 0.01
 PATH_RADIUS = 0.025
+#: The believed path's radius, and how much of white is mixed into the planner's colour.
+BELIEVED_RADIUS = 0.012
+BELIEVED_PALE = 0.5
 #: Arc length between two heading arrows (m) and an arrow's length (m).
 HEADING_SPACING = 1.0
 HEADING_LENGTH = 0.3
@@ -106,6 +112,8 @@ class EpisodeRecord:
         trajectories: planner -> (T, 3) driven path as (x, y, yaw) per control tick, in the
             prior scan's frame (the env's ``info["trajectory"]``).
         distances: planner -> (K,) distance driven when the k-th change was found.
+        believed: planner -> (T, 3) the path the base believed it drove, under odometry
+            drift (``EpisodeResult.believed_trajectory``); empty without drift.
     """
 
     episode: int
@@ -121,6 +129,7 @@ class EpisodeRecord:
     changed: np.ndarray
     trajectories: Mapping[str, np.ndarray] = field(default_factory=dict)
     distances: Mapping[str, np.ndarray] = field(default_factory=dict)
+    believed: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         n = len(self.labels)
@@ -135,7 +144,7 @@ class EpisodeRecord:
         for name, (got, want) in shapes.items():
             if got != want:
                 raise ValueError(f"episode {self.episode}: {name} has shape {got}, expected {want}")
-        for p, traj in self.trajectories.items():
+        for p, traj in [*self.trajectories.items(), *self.believed.items()]:
             shape = np.shape(traj)
             if len(shape) != 2 or shape[1] != 3:
                 raise ValueError(
@@ -286,8 +295,9 @@ def write_recording(
     rec.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     rec.log(SUMMARY, rr.TextDocument(summary_markdown, media_type="text/markdown"), static=True)
     rec.flush()
+    drift = any(len(t) for ep in episodes for t in ep.believed.values())
     for ep in episodes:
-        _log_episode(rec, ep, planners)
+        _log_episode(rec, ep, planners, drift)
         rec.flush()
     _log_means(rec, episodes, planners)
     rec.flush()
@@ -366,8 +376,11 @@ class _RoomBoxes:
         )
 
 
-def _log_episode(rec: rr.RecordingStream, ep: EpisodeRecord, planners: Sequence[str]) -> None:
-    """Every entity of episode ``ep`` at ``episode = ep.episode`` (empty ones cleared)."""
+def _log_episode(
+    rec: rr.RecordingStream, ep: EpisodeRecord, planners: Sequence[str], drift: bool = False
+) -> None:
+    """Every entity of episode ``ep`` at ``episode = ep.episode`` (empty ones cleared;
+    ``drift``: the recording shows believed paths, so every episode logs or clears them)."""
     rec.set_time(TIMELINE, sequence=ep.episode)
     origin = floor_origin(ep)
     rec.log(SCENE, rr.Transform3D(translation=-origin))
@@ -377,6 +390,8 @@ def _log_episode(rec: rr.RecordingStream, ep: EpisodeRecord, planners: Sequence[
     _log_start(rec, ep, origin)
     for i in range(len(planners)):
         _log_planner(rec, ep, planners, i, origin)
+        if drift:
+            _log_believed(rec, ep, planners, i, origin)
     rec.log(CAPTION, rr.TextDocument(_caption(ep, planners, origin), media_type="text/markdown"))
 
 
@@ -479,6 +494,30 @@ def _log_planner(
         rec.log(f"{HEADINGS}/{name}", rr.Clear(recursive=False))
     dist = np.asarray(ep.distances.get(p, np.zeros(0)), dtype=np.float64)
     _log_bars(rec, f"{CURVES_EPISODE}/{name}", dist, planners, i)
+
+
+def _log_believed(
+    rec: rr.RecordingStream,
+    ep: EpisodeRecord,
+    planners: Sequence[str],
+    i: int,
+    origin: np.ndarray,
+) -> None:
+    """Planner ``planners[i]``'s believed path (odometry drift), thin and pale at its path's
+    height (cleared when it has none)."""
+    p = planners[i]
+    name = entity_name(p)
+    traj = _dedupe(np.asarray(ep.believed.get(p, np.zeros((0, 3))), dtype=np.float64))
+    if not len(traj):
+        rec.log(f"{BELIEVED}/{name}", rr.Clear(recursive=False))
+        return
+    z = origin[2] + PATH_LIFT + i * PATH_STEP
+    colour = tuple(int(c + BELIEVED_PALE * (255 - c) + 0.5) for c in planner_rgb(p))
+    xyz = np.column_stack([traj[:, 0], traj[:, 1], np.full(len(traj), z)])
+    rec.log(
+        f"{BELIEVED}/{name}",
+        rr.LineStrips3D([xyz.astype(np.float32)], radii=BELIEVED_RADIUS, colors=[colour]),
+    )
 
 
 def _caption(ep: EpisodeRecord, planners: Sequence[str], origin: np.ndarray) -> str:
