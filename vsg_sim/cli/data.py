@@ -101,7 +101,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
 def cmd_validate(args: argparse.Namespace) -> int:
     root = resolve_data_root(args.root)
-    dataset = load_dataset(root, validate=True, progress=True)
+    dataset = load_dataset(root, progress=True)
     print(f"OK {root}: {len(dataset)} scenes, {dataset.num_scans} scans, all valid")
     return 0
 

@@ -52,13 +52,17 @@ class DatasetWarning(UserWarning):
     """Content that is read, with a stated choice, although it is ambiguous (real 3RScan quirks)."""
 
 
-def read_json(path: Path, max_bytes: int | None = None) -> Any:
+def read_json(path: Path, max_bytes: int | None = None, root: str | None = None) -> Any:
     """Parse the JSON file at ``path``; every failure is one :class:`DatasetError` line.
 
     Only a regular file is read (a FIFO, a device or a folder in its place is refused without
     blocking), at most ``max_bytes`` (default :func:`max_json_bytes`), nested no deeper than
     Python's recursion limit allows the parser (about 1,000 levels; 3RScan files need 6).
+    With ``root`` (a resolved folder, :func:`os.path.realpath`), a file whose path resolves
+    outside it (a symbolic link out of the data set) is refused before it is opened.
     """
+    if root is not None:
+        check_inside(path, root)
     limit = max_json_bytes() if max_bytes is None else max_bytes
     data = read_regular_file(
         path, limit, DatasetError, f"raise ${MAX_JSON_MB_ENV} if it is genuine"
@@ -75,6 +79,17 @@ def read_json(path: Path, max_bytes: int | None = None) -> Any:
         raise DatasetError(f"{path}: malformed JSON ({exc})") from None
     except MemoryError:
         raise DatasetError(f"{path}: not enough memory to parse {len(data)} bytes") from None
+
+
+def check_inside(path: Path, root: str) -> None:
+    """Refuse ``path`` if it resolves outside the resolved folder ``root`` (a symbolic link
+    of the data set that leads out of it; a link loop is left to the open, which names it)."""
+    real = os.path.realpath(path)
+    if real != root and not real.startswith(root.rstrip(os.sep) + os.sep):
+        raise DatasetError(
+            f"{path}: leads out of the data set root {root} (a symbolic link to {real}); "
+            "copy the file into the data set or link the whole data set folder instead"
+        )
 
 
 def max_json_bytes() -> int:

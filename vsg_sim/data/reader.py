@@ -71,10 +71,17 @@ def _semseg_path(root: Path, scan_id: str) -> Path:
     return nested if os.path.exists(nested) else direct
 
 
-def _parse_boxes(path: Path, scan_id: str) -> dict[int, Box]:
+def _parse_boxes(path: Path, scan_id: str, base: str) -> dict[int, Box]:
     """semseg.v2.json -> {objectId: (centroid[3], axesLengths[3], normalizedAxes[9])}."""
-    doc = read_json(path)
+    doc = read_json(path, root=base)
     groups = require(doc, "segGroups", str(path))
+    # 3RScan names the scan in its own file: another scan's file (copied, or linked to from
+    # two folders) would give this scan that scan's boxes
+    if "scan_id" in doc and doc["scan_id"] != scan_id:
+        raise DatasetError(
+            f"{path}: holds the boxes of scan {show(doc['scan_id'])} ('scan_id'), not of "
+            f"scan {scan_id}"
+        )
     if not isinstance(groups, list):
         raise DatasetError(f"{path}: 'segGroups' must be a list")
     fast = _boxes_fast(groups)
@@ -277,35 +284,92 @@ def load_dataset(
     root: Path | str,
     taxonomy: Taxonomy | None = None,
     *,
-    validate: bool = True,
     progress: bool = False,
     splits: Collection[str] | None = None,
 ) -> Dataset:
     """Read a 3RScan-format data set root into a :class:`~vsg_sim.data.scene.Dataset`.
 
+    The one loader of the project: ``validate``, ``stats``, ``labels``, the env's ``dataset=``,
+    the benchmark's and the experiments' ``--data`` all read through it, so a malformed data
+    set gets the same one-line error from each of them. Every scene of every split is read and
+    checked (types, ids, rigid transforms, boxes, relationships, annotation lists, scans named
+    once, every file a regular file inside ``root``), whatever ``splits`` keeps.
+
     Args:
         root: the folder holding ``3RScan.json`` and ``3DSSG/``.
         taxonomy: the classes, attributes and predicates to index by (default: the project's).
-        validate: also check every box (finite, orthonormal right-handed axes, within
-            :data:`~vsg_sim.data.scene.MAX_COORDINATE`). The parsing checks (types, ids,
-            rigid transforms, relationships, annotation lists, file safety) always run.
         progress: show a progress bar over scenes.
-        splits: read only the scenes of these splits (``None``: all); saves time and memory.
+        splits: keep only the scenes of these splits (``None``: all); saves memory (the other
+            splits are still read and checked, one scene at a time).
 
     Raises:
         DatasetError: naming the file, scan and object of the first problem found.
     """
     root = Path(root)
     try:
-        return _load(root, taxonomy or default_taxonomy(), validate, progress, splits)
+        return _load(root, taxonomy or default_taxonomy(), progress, splits)
     except (RecursionError, OverflowError, MemoryError) as exc:  # a last net: none is expected
         raise DatasetError(f"{root}: cannot read the data set ({type(exc).__name__})") from None
+
+
+class _ScanReader:
+    """Reads and checks the scans of one data set root (objects, boxes, relationships)."""
+
+    def __init__(self, root: Path, base: str, taxonomy: Taxonomy) -> None:
+        self.root = root
+        self.base = base
+        self.taxonomy = taxonomy
+        self.objects_path = root / OBJECTS_FILE
+        self.objects = per_scan(
+            read_json(self.objects_path, root=self.base), "objects", self.objects_path
+        )
+        self.rel_path = root / RELATIONSHIPS_FILE
+        self.relationships = (
+            per_scan(read_json(self.rel_path, root=self.base), "relationships", self.rel_path)
+            if os.path.lexists(self.rel_path)
+            else {}
+        )
+
+    def read(self, scan_id: str) -> Scan:
+        taxonomy, objects_path = self.taxonomy, self.objects_path
+        if scan_id not in self.objects:
+            raise DatasetError(f"{objects_path}: no entry for scan {scan_id}")
+        seg = _semseg_path(self.root, scan_id)
+        boxes = _parse_boxes(seg, scan_id, self.base)
+        objs = _parse_objects(self.objects[scan_id], boxes, taxonomy, scan_id, objects_path, seg)
+        if len(objs) == 0:
+            raise DatasetError(f"{objects_path}: scan {scan_id} holds no objects")
+        try:
+            objs.validate(f"{seg}: scan {scan_id}", taxonomy.num_attributes)
+        except ValueError as exc:
+            message = str(exc)
+            for field, name in _SEMSEG_FIELDS.items():
+                message = message.replace(f"field {field}", name)
+            raise DatasetError(message) from None
+        rels = parse_relationships(
+            self.relationships.get(scan_id),
+            taxonomy,
+            scan_id,
+            self.rel_path,
+            set(objs.instance_ids.tolist()),
+        )
+        return Scan(scan_id, objs, rels)
+
+    def check_all_named(self, named: Collection[str], scenes_path: Path) -> None:
+        """Every scan of ``objects.json`` / ``relationships.json`` is a scan of a scene (an
+        entry no scene names is a truncated ``3RScan.json`` or another data set's file)."""
+        for path, table in ((self.objects_path, self.objects), (self.rel_path, self.relationships)):
+            extra = [s for s in table if s not in named]
+            if extra:
+                raise DatasetError(
+                    f"{path}: scan {extra[0]} is a scan of no scene of {scenes_path} "
+                    f"({len(extra)} such scans); is {scenes_path.name} complete?"
+                )
 
 
 def _load(
     root: Path,
     taxonomy: Taxonomy,
-    validate: bool,
     progress: bool,
     splits: Collection[str] | None,
 ) -> Dataset:
@@ -314,55 +378,26 @@ def _load(
     if not os.path.isdir(root):
         raise DatasetError(f"{root}: data set folder not found")
     scenes_path = root / SCENES_FILE
-    scenes_doc = read_scenes_document(scenes_path)
-    objects_path = root / OBJECTS_FILE
-    objects = per_scan(read_json(objects_path), "objects", objects_path)
-    rel_path = root / RELATIONSHIPS_FILE
-    relationships = (
-        per_scan(read_json(rel_path), "relationships", rel_path)
-        if os.path.lexists(rel_path)
-        else {}
-    )
-
-    def read_scan(scan_id: str) -> Scan:
-        if scan_id not in objects:
-            raise DatasetError(f"{objects_path}: no entry for scan {scan_id}")
-        seg = _semseg_path(root, scan_id)
-        boxes = _parse_boxes(seg, scan_id)
-        objs = _parse_objects(objects[scan_id], boxes, taxonomy, scan_id, objects_path, seg)
-        if len(objs) == 0:
-            raise DatasetError(f"{objects_path}: scan {scan_id} holds no objects")
-        if validate:
-            try:
-                objs.validate(f"{seg}: scan {scan_id}", taxonomy.num_attributes)
-            except ValueError as exc:
-                message = str(exc)
-                for field, name in _SEMSEG_FIELDS.items():
-                    message = message.replace(f"field {field}", name)
-                raise DatasetError(message) from None
-        rels = parse_relationships(
-            relationships.get(scan_id), taxonomy, scan_id, rel_path, set(objs.instance_ids.tolist())
-        )
-        return Scan(scan_id, objs, rels)
-
+    base = os.path.realpath(root)  # every file read must resolve inside it
+    scenes_doc = read_scenes_document(scenes_path, root=base)
+    scans = _ScanReader(root, base, taxonomy)
     scenes = []
     seen: set[str] = set()
     bar: Iterable[Any] = tqdm(scenes_doc, desc="loading scenes", unit="scene", disable=not progress)
     for i, entry in enumerate(bar):
         ref_id, split, where = parse_scene_header(entry, i, scenes_path)
-        if splits is not None and split not in splits:
-            continue
         annotations = parse_rescans(entry, where)
         for sid in (ref_id, *(a.scan_id for a in annotations)):
             if sid in seen:
                 raise DatasetError(f"{where}: scan {sid} appears more than once in the data set")
             seen.add(sid)
-        ambiguity = parse_ambiguity(entry.get("ambiguity") or [], where)
+        groups = entry.get("ambiguity")  # absent or null: none; {} or "" is refused
+        ambiguity = parse_ambiguity([] if groups is None else groups, where)
         scene = Scene(
             scene_id=ref_id,
             split=split,
-            reference=read_scan(ref_id),
-            rescans=tuple(read_scan(a.scan_id) for a in annotations),
+            reference=scans.read(ref_id),
+            rescans=tuple(scans.read(a.scan_id) for a in annotations),
             annotations=annotations,
             ambiguity=ambiguity,
         )
@@ -370,5 +405,7 @@ def _load(
             scene.validate_annotations()
         except ValueError as exc:
             raise DatasetError(f"{scenes_path}: {exc}") from None
-        scenes.append(scene)
+        if splits is None or split in splits:  # every split is checked, only these are kept
+            scenes.append(scene)
+    scans.check_all_named(seen, scenes_path)
     return Dataset(tuple(scenes), taxonomy.digest())

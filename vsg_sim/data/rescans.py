@@ -121,9 +121,10 @@ def parse_ambiguity(groups: Any, where: str) -> tuple[tuple[tuple[int, int], ...
     return tuple(out)
 
 
-def read_scenes_document(path: Path) -> list[Any]:
-    """The raw list of scene entries of ``3RScan.json``."""
-    doc = read_json(path)
+def read_scenes_document(path: Path, root: str | None = None) -> list[Any]:
+    """The raw list of scene entries of ``3RScan.json`` (``root``: see
+    :func:`~vsg_sim.data.formats.read_json`)."""
+    doc = read_json(path, root=root)
     if not isinstance(doc, list):
         raise DatasetError(f"{path}: expected a list of scenes")
     return doc

@@ -358,6 +358,13 @@ class RescanAnnotation:
                     "does not hold"
                 )
         if len(self.removed_ids):
+            gone = set(self.removed_ids.tolist())
+            both = [i for i in self.nonrigid_ids.tolist() if i in gone]
+            if both:  # deformed in the rescan and absent from it (real 3RScan: never)
+                raise ValueError(
+                    f"{where}: 'nonrigid' and 'removed' both list object {both[0]} (deformed "
+                    "in the rescan and absent from it)"
+                )
             rescan = set(np.asarray(rescan_ids).tolist())
             present = [i for i in self.removed_ids.tolist() if i in rescan]
             if present:
