@@ -1,20 +1,23 @@
-"""Issue 15's target for bad inputs: every case refused by the command line with one error line,
+"""Issues 15 and 25: every bad input refused by the command line with one error line,
 exit status 2, no traceback, within 60 s and 3 GB.
 
 Usage::
 
     .venv/bin/python benchmarks/bench_bad_inputs.py [--only SUBSTRING] [--json]
 
-``--only`` runs the cases whose name holds the text (``--only "nested 100k"``: one case, a
-smoke run).
+``--only`` runs the cases whose name holds the text (``--only "JSON nested 100k"``: one
+case, a smoke run; ``--only symlinks``: the symlink cases of the issue-25 table).
 
 Every case is built from a copy of the hand-built ``tests/resources/tiny3rscan`` folder (the
-data cases are the table of ``tests/data/test_reader_refusals.py``) or from a tampered copy of
-the shipped checkpoint, then the real command runs in a fresh process: ``python -m
-vsg_sim.data validate`` for data, ``vsg_sim.predict`` / ``evaluate`` / ``benchmark`` for
+data cases are the tables of ``tests/data/test_reader_refusals.py`` and, issue 25's "one
+loader, one answer", ``tests/data/bad_datasets.py``: malformed data sets in 12 categories and
+valid edge cases, which must load) or from a tampered copy of the shipped checkpoint, then the
+real command runs in a fresh process: ``python -m vsg_sim.data validate`` (and ``stats`` for
+the representative subset) for data, ``vsg_sim.predict`` / ``evaluate`` / ``benchmark`` for
 checkpoints and for a non-rigid transform in the split the simulator uses. Each row gives the
 exit status, the wall time and the peak RSS of that process (``wait4``), and the last line of
-its stderr. The script exits 1 if any case misses the target.
+its stderr; a case of the issue-25 table must also print the error its table names (a valid
+one: exit status 0). The script exits 1 if any case misses the target.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -37,6 +41,9 @@ import torch
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))  # the case table lives in the tests package
 
+from tests.data.bad_datasets import CASES as LOADER_CASES  # noqa: E402
+from tests.data.bad_datasets import CATEGORIES, MALFORMED  # noqa: E402
+from tests.data.bad_datasets import build as build_case  # noqa: E402
 from tests.data.test_reader_refusals import CASES, copy_tiny, edit_json  # noqa: E402
 from vsg_sim.learning.prediction import DEFAULT_CHECKPOINT  # noqa: E402
 
@@ -66,6 +73,7 @@ class Case:
     prefix: tuple[str, ...] = ()  # e.g. setpriv
     close_stdout: bool = False  # the reader of stdout goes away at once (`| head`)
     expect: int = 2
+    message: str | None = None  # a regular expression the last stderr line must match
 
 
 @dataclass
@@ -79,7 +87,11 @@ class Outcome:
 
     @property
     def ok(self) -> bool:
-        message_ok = self.case.close_stdout or self.last_line.startswith("error: ")
+        message_ok = (
+            self.case.close_stdout
+            or self.case.expect == 0
+            or self.last_line.startswith("error: ")
+        ) and (self.case.message is None or re.search(self.case.message, self.last_line) is not None)
         return (
             self.status == self.case.expect
             and message_ok
@@ -170,6 +182,25 @@ def data_cases(work: Path) -> list[Case]:
     return out
 
 
+def loader_cases(work: Path) -> list[Case]:
+    """Issue 25's table: every case through ``validate``, the representative ones through
+    ``stats`` as well; a valid data set must load (exit status 0)."""
+    out = []
+    for k, c in enumerate(LOADER_CASES):
+        root = build_case(c, TINY, work / f"loader{k}")
+        commands = ("validate", "stats") if c.everywhere else ("validate",)
+        for command in commands:
+            out.append(
+                Case(
+                    f"{c.category}: {c.name}: {command}",
+                    ["vsg_sim.data", command, str(root)],
+                    expect=0 if c.message is None else 2,
+                    message=c.message,
+                )
+            )
+    return out
+
+
 def simulator_cases(work: Path) -> list[Case]:
     """A scaled transform in the test split: what once made env.reset allocate over 20 GB."""
     root = copy_tiny(TINY, work / "scaled_test")
@@ -236,7 +267,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
-        cases = data_cases(work) + simulator_cases(work) + checkpoint_cases(work)
+        cases = (
+            data_cases(work) + loader_cases(work) + simulator_cases(work) + checkpoint_cases(work)
+        )
         cases = [c for c in cases if args.only in c.name]
         if not cases:
             print(f"error: no case name holds {args.only!r}", file=sys.stderr)
@@ -265,7 +298,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     worst_s = max((o.seconds for o in outcomes), default=0.0)
     worst_mb = max((o.peak_mb for o in outcomes), default=0.0)
     print(
-        f"{met}/{len(outcomes)} cases refused as targeted (exit 2, one error line, no traceback, "
+        f"issue 25 table: {len(LOADER_CASES)} data sets ({len(MALFORMED)} malformed in "
+        f"{len(CATEGORIES)} categories, {len(LOADER_CASES) - len(MALFORMED)} valid)",
+        file=sys.stderr if args.json else sys.stdout,
+    )
+    print(
+        f"{met}/{len(outcomes)} cases answered as targeted (exit 2 with one error line, or 0 "
+        "for a valid data set; no traceback, "
         f"< {LIMIT_S:g} s, < {LIMIT_MB / 1024:g} GB); slowest {worst_s:.1f} s, largest {worst_mb:.0f} MB",
         file=sys.stderr if args.json else sys.stdout,
     )

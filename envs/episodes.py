@@ -46,7 +46,8 @@ P = TypeVar("P", bound=EpisodePair)
 
 @lru_cache(maxsize=4)
 def _load_dataset(root: str, split: str) -> Dataset:
-    """Only the split the env draws from: a third of the memory of the whole default set."""
+    """Only the split the env draws from is kept (a third of the memory of the whole default
+    set); every split is read and checked, so the env refuses what ``validate`` refuses."""
     from vsg_sim.data.reader import load_dataset
 
     return load_dataset(Path(root), splits=(split,))

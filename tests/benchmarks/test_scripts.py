@@ -120,10 +120,10 @@ def test_compare_runs_tiny(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
 
 def test_bench_bad_inputs_tiny(capsys: pytest.CaptureFixture[str]) -> None:
     """One case (JSON nested 100k deep) through a real ``python -m vsg_sim.data validate``."""
-    assert run_main("bench_bad_inputs", "--only", "nested 100k") == 0
+    assert run_main("bench_bad_inputs", "--only", "JSON nested 100k") == 0
     out = capsys.readouterr().out
     assert out.startswith("ok     2 ") and "JSON nested too deeply" in out
-    assert "1/1 cases refused as targeted" in out
+    assert "1/1 cases answered as targeted" in out and "issue 25 table: " in out
     assert run_main("bench_bad_inputs", "--only", "no such case") == 2
 
 
