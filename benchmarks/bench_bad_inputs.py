@@ -88,10 +88,10 @@ class Outcome:
     @property
     def ok(self) -> bool:
         message_ok = (
-            self.case.close_stdout
-            or self.case.expect == 0
-            or self.last_line.startswith("error: ")
-        ) and (self.case.message is None or re.search(self.case.message, self.last_line) is not None)
+            self.case.close_stdout or self.case.expect == 0 or self.last_line.startswith("error: ")
+        ) and (
+            self.case.message is None or re.search(self.case.message, self.last_line) is not None
+        )
         return (
             self.status == self.case.expect
             and message_ok

@@ -16,6 +16,7 @@ reference, to :data:`VISITS_FILE` beside ``3RScan.json``.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from itertools import pairwise
 from pathlib import Path
@@ -85,7 +86,7 @@ def read_visit_times(root: Path | str) -> VisitTimes | None:
     path = Path(root) / VISITS_FILE
     if not path.exists():
         return None
-    doc = read_json(path)
+    doc = read_json(path, root=os.path.realpath(root))  # a link out of the root is refused
     scenes = doc.get("scenes") if isinstance(doc, dict) else None
     if not isinstance(scenes, dict):
         raise DatasetError(f"{path}: expected an object with a 'scenes' object")

@@ -164,7 +164,7 @@ def load_ground_truth(root: Path | str) -> GeneratorTruth:
     if not os.path.lexists(path):
         raise SynthError(f"{path}: not found; is {root} a synthetic data set?")
     try:
-        doc = read_json(path)
+        doc = read_json(path, root=os.path.realpath(root))  # a link out of the root is refused
     except DatasetError as exc:
         raise SynthError(str(exc)) from None
     try:
