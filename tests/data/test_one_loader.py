@@ -4,8 +4,9 @@ Each case of :mod:`tests.data.bad_datasets` (a small edit of the tiny folder) is
 library (:func:`load_dataset`: a :class:`DatasetError`, a ``ValueError``, of one line naming the
 file) and by ``validate``, ``stats`` and ``labels`` (exit status 2 and that very line as
 ``error: ...``, no traceback); a representative subset also by the env's ``dataset=``, the
-benchmark's ``--data`` and the experiments' ``--data``. A valid case is accepted by all of
-them. Every read runs under a deadline, so a hang fails its case instead of the suite.
+benchmark's, the experiments', ``evaluate``'s and ``train``'s ``--data`` and ``predict DIR``. A
+valid case is accepted by all of them (the tiny folder is too small to train, evaluate or run
+the experiments on: those run malformed cases only). Every read runs under a deadline, so a hang fails its case instead of the suite.
 """
 
 from __future__ import annotations
@@ -193,3 +194,41 @@ def test_experiments_give_the_same_answer(
     api = api_answer(root)
     argv = ["--quick", "--data", str(root), "--out", str(tmp_path / "out"), "--no-progress"]
     check_command(experiments_main, argv, api, capsys, SLOW_TIMEOUT_S)
+
+
+MODEL_CASES = [
+    *EXPERIMENT_CASES,
+    *(c for c in EVERYWHERE if c.name in ("the tiny folder as it is", "unicode scan id")),
+]
+
+
+@pytest.mark.parametrize("command", ["predict", "evaluate", "train"])
+@pytest.mark.parametrize("case", MODEL_CASES, ids=[c.name for c in MODEL_CASES])
+def test_model_commands_give_the_same_answer(
+    case: DataCase,
+    command: str,
+    tiny_root: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """``predict DIR``, ``evaluate --data``, ``train --data`` (the tiny folder is too small to
+    train or evaluate on, so only ``predict`` runs a valid one to the end)."""
+    from vsg_sim.learning.prediction import DEFAULT_CHECKPOINT
+
+    root = build(case, tiny_root, tmp_path)
+    api = api_answer(root)
+    if api is None and command != "predict":
+        pytest.skip("the tiny folder has too few scenes to train or evaluate on")
+    if command == "predict":
+        from vsg_sim.cli.predict import main
+
+        argv = [str(root), "--scan", "ref-a"]
+    elif command == "evaluate":
+        from vsg_sim.cli.evaluate import main
+
+        argv = ["--checkpoint", str(DEFAULT_CHECKPOINT), "--data", str(root)]
+    else:
+        from vsg_sim.cli.train import main
+
+        argv = ["--data", str(root), "--out", str(tmp_path / "model.pt"), "--epochs", "1"]
+    check_command(main, argv, api, capsys, SLOW_TIMEOUT_S)
