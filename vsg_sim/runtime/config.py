@@ -8,6 +8,10 @@ from dataclasses import dataclass
 from vsg_sim.runtime.workers import ExecutorError
 
 EXECUTORS: tuple[str, ...] = ("local", "ray")
+#: Re-runs of a task whose worker process died (killed, out of memory, a lost node), for both
+#: executors (Ray's ``max_retries``; the local pool's own count); then the run stops with
+#: :class:`~vsg_sim.runtime.WorkerDied` and keeps its journal.
+MAX_RETRIES = 3
 
 
 @dataclass(frozen=True)

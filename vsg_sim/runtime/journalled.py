@@ -153,7 +153,11 @@ def run_journalled(
         )
         raise
     except WorkerDied as exc:
-        raise WorkerDied(f"{exc}; finished {unit}s are kept: --resume continues") from None
+        raise WorkerDied(
+            f"{exc}; {len(state.records)} of {len(tasks)} {unit}s finished and are kept in "
+            f"{state.path}; run the same command with --resume to continue",
+            exc.tasks,
+        ) from None
     finally:
         close = getattr(stream, "close", None)
         if close is not None:

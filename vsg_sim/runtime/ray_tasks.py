@@ -23,13 +23,13 @@ from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
+from vsg_sim.runtime.config import MAX_RETRIES
 from vsg_sim.runtime.reaper import reap_descendants_on_death
-from vsg_sim.runtime.workers import ExecutorError
+from vsg_sim.runtime.workers import ExecutorError, WorkerDied, describe_task
 
 T = TypeVar("T")
 
-#: Re-runs of a task whose worker process died (Ray's ``max_retries``).
-MAX_RETRIES = 3
+__all__ = ["MAX_RETRIES", "RaySession", "map_tasks", "ray_session", "remote", "require_ray"]
 #: Exceptions after which a task is re-run (Ray's ``retry_exceptions``): transient I/O errors.
 RETRY_EXCEPTIONS: tuple[type[BaseException], ...] = (OSError,)
 RAY_INSTALL_HINT = "pip install 'vsg-sim[ray]' (or pip install 'ray[default]')"
@@ -131,12 +131,15 @@ def map_tasks(
     items: Sequence[T],
     max_in_flight: int,
     poll_s: float = 0.5,
+    retries: int = MAX_RETRIES,
 ) -> Iterator[tuple[T, Any]]:
     """``(item, result)`` in completion order; ``submit(item)`` returns an ObjectRef.
 
     At most ``max_in_flight`` tasks run at once (the rest wait here, not in Ray's queue, so a
     stop cancels little). A task that failed after its retries raises the task's own
-    exception here (its traceback printed remotely is in the Ray logs).
+    exception here (its traceback printed remotely is in the Ray logs); one whose worker
+    process (or node) died on every try raises :class:`~vsg_sim.runtime.WorkerDied`
+    (``retries``: the remote function's ``max_retries``, for the message).
     """
     ray = require_ray()
     if max_in_flight < 1:
@@ -151,13 +154,19 @@ def map_tasks(
             done, _ = ray.wait(list(pending), num_returns=1, timeout=poll_s)
             for ref in done:
                 item = pending.pop(ref)
-                yield item, _get(ray, ref)
+                yield item, _get(ray, ref, item, retries)
     finally:
         for ref in pending:
             ray.cancel(ref, force=True)
 
 
-def _get(ray: Any, ref: Any) -> Any:
+def _get(ray: Any, ref: Any, item: Any, retries: int) -> Any:
+    died = (
+        ray.exceptions.WorkerCrashedError,
+        ray.exceptions.NodeDiedError,
+        ray.exceptions.OutOfMemoryError,
+        ray.exceptions.LocalRayletDiedError,
+    )
     try:
         return ray.get(ref)
     except ray.exceptions.RayTaskError as exc:
@@ -165,6 +174,13 @@ def _get(ray: Any, ref: Any) -> Any:
         if isinstance(cause, BaseException):
             raise cause from None
         raise
+    except died as exc:
+        raise WorkerDied(
+            f"a Ray worker process died {retries + 1} times while running "
+            f"{describe_task(item)} (re-run {retries} times; {type(exc).__name__}: killed from "
+            "outside, out of memory or a lost node?)",
+            [item],
+        ) from None
 
 
 def cpu_count() -> int:

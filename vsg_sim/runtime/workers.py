@@ -18,7 +18,7 @@ import socket
 import sys
 import threading
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -28,6 +28,24 @@ _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 class ExecutorError(ValueError):
     """A run cannot be executed as asked (unknown executor, Ray missing or unreachable ...)."""
+
+
+class WorkerDied(ExecutorError):
+    """A worker process died (killed from outside, out of memory) more often than retried.
+
+    Attributes:
+        tasks: the tasks whose retries ran out.
+    """
+
+    def __init__(self, message: str, tasks: Sequence[Any] = ()) -> None:
+        super().__init__(message)
+        self.tasks = list(tasks)
+
+
+def describe_task(task: Any, limit: int = 160) -> str:
+    """A task's ``repr`` for a one-line message, cut at ``limit`` characters."""
+    text = repr(task)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 @dataclass(frozen=True)
