@@ -1,16 +1,19 @@
-"""``python -m vsg_sim.review REC.rrd [--png OUT] [--json] [--web [--port P] [--grpc-port Q]]``.
+"""``python -m vsg_sim.review REC.rrd [--png OUT] [--json] [--web [--port P] [--grpc-port Q]
+[--host H]]``.
 
 Reads a benchmark recording back with Rerun's own reader and prints what it holds: the episodes,
 the planners, each episode's distance to its last found change per planner and the mean
 distance-to-k curves. ``--png`` draws those curves. ``--web`` then serves the file in the web
 viewer that rerun-sdk ships, on 127.0.0.1 (nothing is downloaded), prints the URL and runs until
-Ctrl-C; from another machine, forward both ports over ssh and open the same URL there.
+Ctrl-C; from another machine, forward both ports over ssh and open the same URL there
+(``--host 0.0.0.0`` serves every interface instead: anyone who reaches the machine sees it).
 A truncated or partial recording is an error (exit 2).
 """
 
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import json
 import os
 import signal
@@ -26,7 +29,7 @@ if TYPE_CHECKING:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from vsg_sim.recording.web import DEFAULT_GRPC_PORT, DEFAULT_WEB_PORT
+    from vsg_sim.recording.web import DEFAULT_GRPC_PORT, DEFAULT_WEB_PORT, HOST
 
     parser = argparse.ArgumentParser(
         prog="python -m vsg_sim.review", description=__doc__.split("\n")[0]
@@ -50,6 +53,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=DEFAULT_GRPC_PORT,
         help=f"port of the viewer's data stream ({DEFAULT_GRPC_PORT}; 0: any free port)",
+    )
+    parser.add_argument(
+        "--host",
+        default=HOST,
+        help=f"address the viewer binds ({HOST}: this machine only; 0.0.0.0: every IPv4 "
+        "interface, so anyone who can reach this machine sees the recording)",
     )
     return parser
 
@@ -75,6 +84,10 @@ def review(args: argparse.Namespace) -> int:
     for flag, port in (("--port", args.port), ("--grpc-port", args.grpc_port)):
         if not 0 <= port <= 65535:
             raise ValueError(f"{flag} must be a TCP port in 0 ... 65535, got {port}")
+    if args.web:
+        from vsg_sim.recording.web import check_host
+
+        check_host(args.host)  # before the recording is read
     summary = read_recording(args.recording)
     if args.png is not None:
         plot_summary(summary, args.png)
@@ -85,11 +98,11 @@ def review(args: argparse.Namespace) -> int:
         if args.png is not None:
             print(f"plot written to {args.png}")
     if args.web:
-        return serve(args.recording, args.port, args.grpc_port)
+        return serve(args.recording, args.port, args.grpc_port, args.host)
     return 0
 
 
-def serve(recording: Path, web_port: int, grpc_port: int) -> int:
+def serve(recording: Path, web_port: int, grpc_port: int, host: str = "127.0.0.1") -> int:
     """Serve ``recording`` until Ctrl-C (or the server stops); 0 on Ctrl-C, 143 on SIGTERM.
 
     The stop handlers are installed explicitly (:class:`~vsg_sim.runtime.SignalGuard`): a
@@ -102,15 +115,21 @@ def serve(recording: Path, web_port: int, grpc_port: int) -> int:
     try:
         with (
             SignalGuard(),
-            serve_web_viewer(recording, web_port=web_port, grpc_port=grpc_port) as viewer,
+            serve_web_viewer(
+                recording, web_port=web_port, grpc_port=grpc_port, host=host
+            ) as viewer,
         ):
             print(f"\nweb viewer: {viewer.url}", flush=True)
-            print(
-                f"from another machine: ssh -L {viewer.web_port}:127.0.0.1:{viewer.web_port} "
-                f"-L {viewer.grpc_port}:127.0.0.1:{viewer.grpc_port} THIS_HOST, then open the "
-                "URL there.\nCtrl-C stops the viewer.",
-                flush=True,
-            )
+            if ipaddress.ip_address(host).is_loopback:
+                print(
+                    f"from another machine: ssh -L {viewer.web_port}:{host}:{viewer.web_port} "
+                    f"-L {viewer.grpc_port}:{host}:{viewer.grpc_port} THIS_HOST, then open the "
+                    "URL there.",
+                    flush=True,
+                )
+            else:
+                print(f"bound to {host}: reachable from other machines.", flush=True)
+            print("Ctrl-C stops the viewer.", flush=True)
             status = viewer.wait()
     except (KeyboardInterrupt, RunInterrupted) as exc:  # the server is stopped by now
         signum = exc.signum if isinstance(exc, RunInterrupted) else int(signal.SIGINT)

@@ -3,7 +3,8 @@
 :func:`serve_web_viewer` starts the ``rerun`` executable bundled with rerun-sdk
 (``rerun REC.rrd --serve-web``): an HTTP server for the viewer's page and Wasm (port
 ``web_port``) and a gRPC proxy that streams the recording to it (port ``grpc_port``), both bound
-to 127.0.0.1. Nothing is downloaded: the page and the Wasm come from the installed package
+to 127.0.0.1 unless ``host`` names another address of this machine (``0.0.0.0``: every IPv4
+interface; anyone who can reach the machine then sees the recording). Nothing is downloaded: the page and the Wasm come from the installed package
 (the page names a web font on Google's servers; without a network the browser falls back to
 its own font). No browser is opened; open :attr:`WebViewer.url`. From another machine forward
 both ports over ssh (``ssh -L 9090:127.0.0.1:9090 -L 9876:127.0.0.1:9876 HOST``) and open the
@@ -12,6 +13,7 @@ same URL there.
 
 from __future__ import annotations
 
+import ipaddress
 import os
 import signal
 import socket
@@ -31,7 +33,7 @@ from vsg_sim.runtime.workers import set_parent_death_signal
 
 DEFAULT_WEB_PORT = 9090
 DEFAULT_GRPC_PORT = 9876
-HOST = "127.0.0.1"
+HOST = "127.0.0.1"  #: the default bind address: this machine only
 
 
 class ViewerError(RuntimeError):
@@ -56,30 +58,63 @@ def rerun_executable() -> Path:
     return exe
 
 
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that nothing listens on right now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind((HOST, 0))
+def check_host(host: str) -> str:
+    """``host`` if it is an IP address to bind (``127.0.0.1``, ``0.0.0.0``, ``::`` ...)."""
+    try:
+        ipaddress.ip_address(host)
+    except ValueError:
+        raise ViewerError(
+            f"--host must be an IP address of this machine to bind (127.0.0.1: this machine "
+            f"only, 0.0.0.0: every IPv4 interface), got {host!r}"
+        ) from None
+    return host
+
+
+def _family(host: str) -> socket.AddressFamily:
+    return socket.AF_INET6 if ":" in host else socket.AF_INET
+
+
+def _netloc(host: str, port: int) -> str:
+    return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+
+
+def _local(host: str) -> str:
+    """The address this process reaches a server bound to ``host`` at."""
+    if ipaddress.ip_address(host).is_unspecified:
+        return "::1" if ":" in host else HOST
+    return host
+
+
+def _public(host: str) -> str:
+    """The address a browser opens for a server bound to ``host`` (wildcard: this host)."""
+    return socket.getfqdn() if ipaddress.ip_address(host).is_unspecified else host
+
+
+def free_port(host: str = HOST) -> int:
+    """A TCP port on ``host`` that nothing listens on right now."""
+    with socket.socket(_family(host), socket.SOCK_STREAM) as s:
+        s.bind((host, 0))
         return int(s.getsockname()[1])
 
 
-def _check_free(port: int, what: str) -> None:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+def _check_free(port: int, what: str, host: str = HOST) -> None:
+    with socket.socket(_family(host), socket.SOCK_STREAM) as s:
         # as servers do: a port whose old connections linger in TIME_WAIT counts as free
         s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
-            s.bind((HOST, port))
+            s.bind((host, port))
         except OSError:
             raise ViewerError(
-                f"port {port} ({what}) on {HOST} is in use, by another viewer perhaps: "
+                f"port {port} ({what}) on {host} is in use, by another viewer perhaps: "
                 "choose another one"
             ) from None
 
 
-def viewer_url(web_port: int, grpc_port: int) -> str:
+def viewer_url(web_port: int, grpc_port: int, host: str = HOST) -> str:
     """The page that opens the recording streamed by the proxy on ``grpc_port``."""
-    proxy = quote(f"rerun+http://{HOST}:{grpc_port}/proxy", safe="")
-    return f"http://{HOST}:{web_port}/?url={proxy}"
+    address = _public(host)
+    proxy = quote(f"rerun+http://{_netloc(address, grpc_port)}/proxy", safe="")
+    return f"http://{_netloc(address, web_port)}/?url={proxy}"
 
 
 def _die_with_parent() -> None:  # pragma: no cover - runs in the child before exec
@@ -101,6 +136,7 @@ class WebViewer:
     grpc_port: int
     process: subprocess.Popen[bytes]
     log: IO[bytes] = field(repr=False)
+    host: str = HOST
 
     def wait(self) -> int:
         """Block until the server stops (Ctrl-C stops it); its exit status."""
@@ -141,27 +177,30 @@ def serve_web_viewer(
     web_port: int = DEFAULT_WEB_PORT,
     grpc_port: int = DEFAULT_GRPC_PORT,
     timeout: float = 30.0,
+    host: str = HOST,
 ) -> WebViewer:
-    """Serve ``recording`` in the web viewer on 127.0.0.1 and return once the page answers.
+    """Serve ``recording`` in the web viewer on ``host`` and return once the page answers.
 
     Args:
         recording: an ``.rrd`` file (check it with ``read_recording`` first).
         web_port: HTTP port of the viewer page; ``grpc_port`` that of the data proxy
             (0: a free port, either).
         timeout: seconds to wait for the page to answer.
+        host: the address both servers bind (default 127.0.0.1: this machine only).
 
     Raises:
-        ViewerError: a port is in use, the executable is missing or the server did not start.
+        ViewerError: a bad host, a port in use, the executable missing or a failed start.
     """
     recording = Path(recording)
     if not recording.is_file():
         raise ViewerError(f"{recording}: recording not found")
-    web_port = web_port or free_port()
-    grpc_port = grpc_port or free_port()
+    check_host(host)
+    web_port = web_port or free_port(host)
+    grpc_port = grpc_port or free_port(host)
     if web_port == grpc_port:
         raise ViewerError(f"the web and gRPC ports must differ, both are {web_port}")
-    _check_free(web_port, "web viewer")
-    _check_free(grpc_port, "gRPC data proxy")
+    _check_free(web_port, "web viewer", host)
+    _check_free(grpc_port, "gRPC data proxy", host)
     command = [
         str(rerun_executable()),
         str(recording),
@@ -171,7 +210,7 @@ def serve_web_viewer(
         "--port",
         str(grpc_port),
         "--bind",
-        HOST,
+        host,
     ]
     log = tempfile.TemporaryFile()
     env = {**os.environ, "RUST_LOG": os.environ.get("RUST_LOG", "warn")}
@@ -183,7 +222,10 @@ def serve_web_viewer(
         env=env,
         preexec_fn=_die_with_parent,  # the server dies with us
     )
-    viewer = WebViewer(viewer_url(web_port, grpc_port), web_port, grpc_port, process, log)
+    viewer = WebViewer(
+        viewer_url(web_port, grpc_port, host), web_port, grpc_port, process, log, host
+    )
+    page = f"http://{_netloc(_local(host), web_port)}/"
     deadline = time.monotonic() + timeout
     while True:
         if process.poll() is not None:
@@ -193,7 +235,7 @@ def serve_web_viewer(
                 f"the rerun web viewer exited with status {process.returncode}: {output}"
             )
         try:
-            with urllib.request.urlopen(f"http://{HOST}:{web_port}/", timeout=2.0) as r:
+            with urllib.request.urlopen(page, timeout=2.0) as r:
                 if r.status == 200:
                     return viewer
         except (urllib.error.URLError, ConnectionError, TimeoutError):
