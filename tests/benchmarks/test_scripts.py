@@ -159,6 +159,20 @@ def test_bench_env_tiny(synthetic_root: Path, capsys: pytest.CaptureFixture[str]
     assert "reset from cached tables" in out
 
 
+def test_bench_env_memory_tiny(
+    synthetic_root: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "mem.json"
+    assert run_main("bench_env_memory", "--dataset", synthetic_root, "--quick", "--json", out) == 0
+    text = capsys.readouterr().out
+    for row in ("RSS at start", "RSS after warm-up", "RSS at the end", "growth after warm-up"):
+        assert row in text, row
+    doc = json.loads(out.read_text())
+    assert doc["resets"] >= 60 and doc["steps"] == 600
+    growth = doc["rss_end_mb"] - doc["rss_after_warmup_mb"]
+    assert abs(doc["growth_after_warmup_mb"] - growth) < 0.11
+
+
 def test_bench_optimal_tiny(capsys: pytest.CaptureFixture[str]) -> None:
     argv = ["--sizes", "4,10", "--scenarios", "8", "--repeats", "1", "--n", "2"]
     assert run_main("bench_optimal", *argv, "--seed", "1") == 0
