@@ -22,6 +22,7 @@ from vsg_sim.data.labels import pair_labels, scene_pairs
 from vsg_sim.data.scene import SPLITS, Dataset, ObjectSet, Scene
 from vsg_sim.data.taxonomy import Taxonomy
 from vsg_sim.envs.config import EnvConfig, EpisodeError
+from vsg_sim.envs.memory import pin_mmap_threshold
 from vsg_sim.envs.pair_world import PairWorld, build_pair_world
 from vsg_sim.envs.world import load_backdrop
 
@@ -140,6 +141,7 @@ class EpisodeSource:
         taxonomy: Taxonomy,
         scan_transforms: Mapping[str, FloatArray] | None = None,
     ) -> None:
+        pin_mmap_threshold()  # rebuilt worlds would otherwise grow the RSS (envs/memory.py)
         self.config = config
         self.taxonomy = taxonomy
         self.scan_transforms: dict[str, FloatArray] = dict(scan_transforms or {})
