@@ -15,8 +15,8 @@ caches (worlds, labels, predictions, distance rows), after which memory should s
 Prints the RSS (``VmRSS``, after a ``gc.collect()``) at the start, after the warm-up, at every
 tenth of the run and at the end, the growth after the warm-up (the target of issue 25: under
 50 MB) and the peak RSS. ``--json FILE`` writes the figures. ``--quick``: 60 resets, 600 steps,
-a warm-up of 20 resets. Every env pins glibc's mmap threshold (``envs/memory.py``);
-``VSG_SIM_MALLOC_TUNING=0`` runs without, as before the fix (67 MB of growth).
+a warm-up of 20 resets. Every 256th world build hands glibc's freed heap pages back
+(``envs/memory.py``); ``VSG_SIM_MALLOC_TRIM=0`` runs without, as before the fix (67 MB).
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ import gymnasium
 import numpy as np
 
 import vsg_sim.envs
-from vsg_sim.envs.memory import pin_mmap_threshold
+from vsg_sim.envs.memory import release_freed_memory
 from vsg_sim.runtime import peak_rss_mb
 
 TARGET_MB = 50.0
@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     return {
         "backend": args.backend,
         "split": args.split,
-        "mmap_threshold_pinned": pin_mmap_threshold(),  # what the env did (once per process)
+        "malloc_trim": release_freed_memory(),  # whether the env can hand freed pages back
         "resets": load.resets,
         "steps": load.steps,
         "warmup_resets": warmup,
@@ -137,8 +137,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 def report(doc: dict[str, Any]) -> None:
     print(
         f"VSGChangeDetection-v0 ({doc['backend']}, split {doc['split']}): {doc['resets']} resets, "
-        f"{doc['steps']} steps in {doc['seconds']} s; glibc mmap threshold pinned: "
-        f"{doc['mmap_threshold_pinned']}"
+        f"{doc['steps']} steps in {doc['seconds']} s; freed heap pages handed back "
+        f"(malloc_trim): {doc['malloc_trim']}"
     )
     print(f"RSS at start:         {doc['rss_start_mb']:8.1f} MB (before the env)")
     print(

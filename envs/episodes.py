@@ -22,7 +22,7 @@ from vsg_sim.data.labels import pair_labels, scene_pairs
 from vsg_sim.data.scene import SPLITS, Dataset, ObjectSet, Scene
 from vsg_sim.data.taxonomy import Taxonomy
 from vsg_sim.envs.config import EnvConfig, EpisodeError
-from vsg_sim.envs.memory import pin_mmap_threshold
+from vsg_sim.envs.memory import world_built
 from vsg_sim.envs.pair_world import PairWorld, build_pair_world
 from vsg_sim.envs.world import load_backdrop
 
@@ -141,7 +141,6 @@ class EpisodeSource:
         taxonomy: Taxonomy,
         scan_transforms: Mapping[str, FloatArray] | None = None,
     ) -> None:
-        pin_mmap_threshold()  # rebuilt worlds would otherwise grow the RSS (envs/memory.py)
         self.config = config
         self.taxonomy = taxonomy
         self.scan_transforms: dict[str, FloatArray] = dict(scan_transforms or {})
@@ -261,6 +260,7 @@ class EpisodeSource:
             self._cache.move_to_end(key)
             return hit
         layout = self.build(scene, prior_id, realised_id)
+        world_built()  # now and then, freed heap pages go back to the kernel (envs/memory.py)
         if self.config.cache_size:
             self._cache[key] = layout
             while len(self._cache) > self.config.cache_size:

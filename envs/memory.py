@@ -1,18 +1,17 @@
-"""Resident memory that stays flat while worlds are rebuilt: glibc's mmap threshold, pinned.
+"""Resident memory that stays flat while worlds are rebuilt: freed heap pages handed back.
 
 Every reset that misses the world cache compiles a MuJoCo model and frees an old one: many
-allocations of 0.1-10 MB. glibc serves a block above its mmap threshold (128 KiB at start)
-with its own ``mmap`` and returns it on ``free``, but each such ``free`` also raises the
-threshold to that block's size (the "dynamic mmap threshold"), after which blocks of that size
-come from the heap, whose freed pieces glibc keeps: over 10,000 resets the RSS of one env grew
-67 MB although nothing leaked (``malloc_trim(0)`` gave it all back, and Python's own objects
-stayed flat under ``tracemalloc``). Pinning the threshold with ``mallopt(M_MMAP_THRESHOLD)``
-turns the adjustment off (as ``MALLOC_MMAP_THRESHOLD_`` does): the growth fell to a few MB
-(``benchmarks/bench_env_memory.py``; figures in docs/operations.md).
+allocations of 0.1-10 MB. glibc's allocator keeps what is freed inside its heap (its dynamic
+mmap threshold moves such blocks from ``mmap`` to the heap after the first is freed), so over
+10,000 resets the RSS of one env grew 67 MB although nothing leaked: ``malloc_trim(0)`` gave
+it all back, and Python's own objects stayed flat under ``tracemalloc``. Pinning the
+threshold (``mallopt(M_MMAP_THRESHOLD)``) also kept it flat but looked slower (every step's
+grid-sized arrays then come from ``mmap``, zeroed pages each time), so instead
+:func:`world_built`, called by the env for every world it builds, runs ``malloc_trim(0)``
+after every :data:`TRIM_EVERY` builds in the process (figures in docs/operations.md,
+``benchmarks/bench_env_memory.py``).
 
-:func:`pin_mmap_threshold` is called once per process by every env; it does nothing off
-glibc, or where ``MALLOC_MMAP_THRESHOLD_`` already says what the user wants, or with
-``VSG_SIM_MALLOC_TUNING=0``.
+Nothing happens off glibc or with ``VSG_SIM_MALLOC_TRIM=0``.
 """
 
 from __future__ import annotations
@@ -20,32 +19,44 @@ from __future__ import annotations
 import ctypes
 import os
 import sys
+from collections.abc import Callable
 
-__all__ = ["MMAP_THRESHOLD", "pin_mmap_threshold"]
+__all__ = ["TRIM_EVERY", "release_freed_memory", "world_built"]
 
-#: bytes; glibc's own initial threshold, kept fixed
-MMAP_THRESHOLD = 128 * 1024
-_M_MMAP_THRESHOLD = -3  # glibc malloc.h
-_pinned: bool | None = None  # None: not tried yet in this process
-
-
-def pin_mmap_threshold() -> bool:
-    """Fix glibc's mmap threshold at :data:`MMAP_THRESHOLD` (once); True when it is pinned."""
-    global _pinned
-    if _pinned is None:
-        _pinned = _pin()
-    return _pinned
+#: world builds (in this process) between two ``malloc_trim(0)`` calls
+TRIM_EVERY = 256
+_builds = 0
+_trim: Callable[[int], int] | bool | None = False  # False: not looked up yet; None: none here
 
 
-def _pin() -> bool:
-    if not sys.platform.startswith("linux") or os.environ.get("VSG_SIM_MALLOC_TUNING") == "0":
+def _malloc_trim() -> Callable[[int], int] | None:
+    global _trim
+    if _trim is False:
+        _trim = None
+        if sys.platform.startswith("linux") and os.environ.get("VSG_SIM_MALLOC_TRIM") != "0":
+            try:
+                fn = ctypes.CDLL(None).malloc_trim
+                fn.argtypes = [ctypes.c_size_t]
+                fn.restype = ctypes.c_int
+                _trim = fn
+            except (OSError, AttributeError):  # not glibc
+                pass
+    return _trim if callable(_trim) else None
+
+
+def release_freed_memory() -> bool:
+    """Hand the heap's free pages back to the kernel (glibc ``malloc_trim(0)``); False where
+    that is not available (or turned off)."""
+    fn = _malloc_trim()
+    if fn is None:
         return False
-    if "MALLOC_MMAP_THRESHOLD_" in os.environ:  # the user's choice, applied by glibc at start
-        return False
-    try:
-        mallopt = ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError):  # not glibc (musl has no tunable threshold)
-        return False
-    mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
-    mallopt.restype = ctypes.c_int
-    return int(mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD)) == 1
+    fn(0)
+    return True
+
+
+def world_built() -> None:
+    """Count one world build; every :data:`TRIM_EVERY`-th calls :func:`release_freed_memory`."""
+    global _builds
+    _builds += 1
+    if _builds % TRIM_EVERY == 0:
+        release_freed_memory()

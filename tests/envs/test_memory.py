@@ -1,4 +1,4 @@
-"""glibc's mmap threshold is pinned once per process by every env (envs/memory.py)."""
+"""Freed heap pages handed back now and then while worlds are rebuilt (envs/memory.py)."""
 
 from __future__ import annotations
 
@@ -7,27 +7,35 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 REPO = Path(__file__).resolve().parents[2]
-PROBE = "from vsg_sim.envs.memory import pin_mmap_threshold as p; print(p(), p())"
+PROBE = """
+from vsg_sim.envs import memory
+calls = []
+memory.release_freed_memory = lambda: calls.append(1) or True
+for _ in range(2 * memory.TRIM_EVERY + 1):
+    memory.world_built()
+print(len(calls), memory._malloc_trim() is not None)
+"""
 
 
-def _probe(**env: str) -> str:
-    full = {**os.environ, "PYTHONPATH": str(REPO), **env}
-    for k in [k for k, v in env.items() if v == ""]:
-        full.pop(k)
-    return subprocess.run(
+def _probe(**env: str) -> list[str]:
+    inherited = {k: v for k, v in os.environ.items() if k != "VSG_SIM_MALLOC_TRIM"}
+    full = {**inherited, "PYTHONPATH": str(REPO), **env}
+    out = subprocess.run(
         [sys.executable, "-c", PROBE], env=full, capture_output=True, text=True, check=True
-    ).stdout.split()
+    )
+    return out.stdout.split()
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt")
-def test_pinned_once_unless_the_user_decides() -> None:
+def test_every_trim_every_builds_and_off_switch() -> None:
     import platform
 
-    if platform.libc_ver()[0] != "glibc":
-        pytest.skip("not glibc")
-    assert _probe(VSG_SIM_MALLOC_TUNING="", MALLOC_MMAP_THRESHOLD_="") == ["True", "True"]
-    assert _probe(VSG_SIM_MALLOC_TUNING="0") == ["False", "False"]
-    assert _probe(MALLOC_MMAP_THRESHOLD_="262144") == ["False", "False"]
+    glibc = sys.platform.startswith("linux") and platform.libc_ver()[0] == "glibc"
+    assert _probe() == ["2", str(glibc)]
+    assert _probe(VSG_SIM_MALLOC_TRIM="0") == ["2", "False"]  # counted, but no trim function
+
+
+def test_release_freed_memory_runs() -> None:
+    from vsg_sim.envs.memory import release_freed_memory
+
+    assert isinstance(release_freed_memory(), bool)
