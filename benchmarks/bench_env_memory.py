@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import gc
 import json
+import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -33,6 +34,7 @@ import gymnasium
 import numpy as np
 
 import vsg_sim.envs
+from vsg_sim.data.fileio import atomic_write_text
 from vsg_sim.envs.memory import release_freed_memory
 from vsg_sim.runtime import peak_rss_mb
 
@@ -167,11 +169,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if not args.quick and not 0 <= args.warmup < args.resets:
         ap.error(f"--warmup must be in 0 ... --resets - 1, got {args.warmup}")
-    doc = run(args)
+    doc = {
+        "command": "python benchmarks/bench_env_memory.py " + " ".join(argv or sys.argv[1:]),
+        "selected_on": "none",
+        **run(args),
+    }
     report(doc)
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(doc, indent=1) + "\n")
+        atomic_write_text(args.json, json.dumps(doc, indent=1) + "\n")
     return 0
 
 

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from vsg_sim.benchmark.priors import class_change_rates
+from vsg_sim.data.fileio import atomic_write_text
 from vsg_sim.data.labels import INSTANCE, POSITION, LabelConfig, pair_labels
 from vsg_sim.data.perception import (
     PERCEPTION_LEVELS,
@@ -256,6 +257,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"wall {wall:.1f} s")
     if args.out is not None:
         doc = {
+            "command": "python benchmarks/perception_study.py " + " ".join(argv or sys.argv[1:]),
+            "selected_on": "none",
+            "selection": "nothing is chosen: the shipped checkpoint and fixed perception levels",
             "data": str(root),
             "split": args.split,
             "scenes": len(scenes),
@@ -269,7 +273,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "wall_s": wall,
         }
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(clean_json(doc), indent=1, default=_plain) + "\n")
+        atomic_write_text(args.out, json.dumps(clean_json(doc), indent=1, default=_plain) + "\n")
     return 0
 
 

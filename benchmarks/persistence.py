@@ -78,6 +78,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     seeds = [int(s) for s in args.seeds.split(",") if s]
     out: dict[str, object] = {
         "command": "python benchmarks/persistence.py " + " ".join(argv or sys.argv[1:]),
+        "selected_on": "none",
+        "selection": "nothing is chosen by the run (the generator's habit spread and tidy factor "
+        "were set by comparing this statistic with the real one: docs/long_term.md)",
         "statistic": "P(moved in B | moved in A), P(moved in B | not moved in A); "
         "non-structural reference objects, ordered rescan pairs, moved = listed in 'rigid'",
     }

@@ -546,6 +546,11 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
         out: FloatArray = layout.prior_planner.from_goal(int(cells[node]))[0][cells[1:]]
         return out
 
+    def forget_predictions(self) -> None:
+        """Ask the variability source again at the next reset (a source whose answer changes
+        over time, e.g. a long-term belief between visits)."""
+        self._variability_cache.clear()
+
     def _predicted(
         self, scene: Scene, key: str, object_ids: NDArray[np.int64]
     ) -> FloatArray | None:

@@ -179,7 +179,7 @@ class VSGLongTermEnv(gym.Env[Any, Any]):
                                                  prior_id, scan_id)  # fmt: skip
             if changed.any() or self._visit == self.visits:
                 break
-        self._variability_reset()
+        self.inner.forget_predictions()  # the belief changed since the last visit
         seed = int(self.np_random.integers(2**31 - 1))
         n = min(self.n, int(changed.sum())) or None
         obs, info = self.inner.reset(
@@ -189,9 +189,6 @@ class VSGLongTermEnv(gym.Env[Any, Any]):
         info.update(visit=self._visit, day=self._day(self._visit))
         return self._obs(obs), info
 
-    def _variability_reset(self) -> None:
-        # the belief changes between visits: the inner env must ask it again for every scan
-        self.inner._variability_cache.clear()
 
     def _obs(self, inner_obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         m = self.inner.config.max_objects

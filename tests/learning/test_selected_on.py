@@ -53,7 +53,8 @@ def _committed_results() -> list[Path]:
 
 
 #: Committed on purpose as they were: the default run before issue 19, kept to compare with.
-ARCHIVED = {"before_issue19/results.json"}
+#: Records of the code before a change (they cannot be regenerated with today's code).
+ARCHIVED = {"before_issue19/results.json", "env_memory/env_memory_before_fix.json"}
 COMMITTED = [p for p in _committed_results() if str(p.relative_to(RESULTS)) not in ARCHIVED]
 FAST = ["--seeds", "0", "--epochs", "1", "--patience", "1", "--no-progress", "--quiet"]
 

@@ -209,6 +209,10 @@ class WorkerContext:
             self._pairs[job.index] = _pair_data(self, job)
         return self._pairs[job.index]
 
+    def forget_pairs(self) -> None:
+        """Drop the cached pair data (a long run that visits each pair once)."""
+        self._pairs.clear()
+
     def true_probabilities(self, job: PairJob, ids: np.ndarray) -> np.ndarray | None:
         """(N, 3) the generator's true probabilities of the pair's objects ``ids`` (``None``
         on real data)."""

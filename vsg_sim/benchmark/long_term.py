@@ -227,7 +227,7 @@ def run_sequence(context: LongTermContext, job: SequenceJob) -> dict[str, Any]:
         visits.append(_visit_record(v, beliefs_of))
         for agent in AGENTS:
             episodes.append(_agent_visit(context, job, v, agent, beliefs_of[agent], records[agent]))
-        base._pairs.clear()  # one visit's pair data at a time
+        base.forget_pairs()  # one visit's pair data at a time
     return {"visits": visits, "episodes": episodes}
 
 
