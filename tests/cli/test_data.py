@@ -187,3 +187,21 @@ def test_closed_pipe_ends_quietly(tiny_root: Path) -> None:
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=120) == BROKEN_PIPE_STATUS
     assert "Traceback" not in err and "BrokenPipeError" not in err
+
+
+def test_generate_visit_sequences(tmp_path: Path, capsys) -> None:
+    """--visits writes T chained rescans per reference with visits.json; a refused sequence
+    knob names its flag, and nothing is written."""
+    from vsg_sim.data.visits import read_visit_times
+
+    out = tmp_path / "seq"
+    argv = ["generate", "--out", str(out), "--scenes", "4", "--seed", "2", "--visits"]
+    assert main(argv) == 0  # the flag alone: the default number of visits
+    assert "5 visits each" in capsys.readouterr().out
+    times = read_visit_times(out)
+    assert times is not None and all(len(d) == 6 for d in times.days.values())
+    bad = tmp_path / "bad"
+    assert main(["generate", "--out", str(bad), "--visits", "21"]) == 2
+    assert "--visits" in capsys.readouterr().err and not bad.exists()
+    assert main(["generate", "--out", str(bad), "--visits", "2", "--tidy-factor", "0.5"]) == 2
+    assert "--tidy-factor" in capsys.readouterr().err and not bad.exists()
