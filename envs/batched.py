@@ -187,6 +187,10 @@ class BatchedVectorEnv(VectorEnv):
     Args:
         num_envs: ``B``, the number of sub-episodes.
         autoreset_mode: ``AutoresetMode.NEXT_STEP`` (default) or ``SAME_STEP``.
+        n_values: draw each episode's ``n`` uniformly from these (a reset's ``options["n"]``
+            wins); the draws come from a generator of their own per sub-env, seeded with
+            ``[seed + i, 7919]`` at a seeded reset, so the episodes' other draws are those
+            of ``n_values=None`` (default: ``config.n`` for every episode).
         dataset, config, scan_transforms, taxonomy, variability, **overrides: as for
             :class:`~vsg_sim.envs.change_detection.VSGChangeDetectionEnv` (``render_mode``
             and ``backend`` are not options here: the batched env runs on tables only, so
@@ -198,8 +202,18 @@ class BatchedVectorEnv(VectorEnv):
         self,
         num_envs: int = 1,
         autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+        n_values: Sequence[int] | None = None,
         **env_kwargs: Any,
     ) -> None:
+        self.n_values = None if n_values is None else tuple(n_values)
+        if self.n_values is not None and (
+            not self.n_values
+            or any(
+                isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1
+                for n in self.n_values
+            )
+        ):
+            raise ValueError(f"n_values must be None or ints >= 1, got {n_values!r}")
         if isinstance(num_envs, bool) or not (isinstance(num_envs, int) and num_envs >= 1):
             raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
         mode = AutoresetMode(autoreset_mode)
@@ -228,6 +242,7 @@ class BatchedVectorEnv(VectorEnv):
         self._pool = _Pool(self.host)
         b, m = num_envs, cfg.max_objects
         self._rngs: list[np.random.Generator] = [seeding.np_random()[0] for _ in range(num_envs)]
+        self._n_rngs = [np.random.default_rng() for _ in range(num_envs)]
         self._slot = np.full(b, -1, np.int64)
         self._state = np.zeros(b, np.int64)
         self._start = np.zeros(b, np.int64)
@@ -269,6 +284,7 @@ class BatchedVectorEnv(VectorEnv):
         """The single env's reset, on sub-env ``i``'s generator (the same draws in order)."""
         if seed is not None:
             self._rngs[i] = seeding.np_random(seed)[0]
+            self._n_rngs[i] = np.random.default_rng([seed, 7919])
         rng = self._rngs[i]
         host = self.host
         options = dict(options or {})
@@ -278,6 +294,8 @@ class BatchedVectorEnv(VectorEnv):
                 f"unknown reset options {sorted(unknown)}; known: scene_id, pair, n "
                 "(dataset_root is the single env's only)"
             )
+        if "n" not in options and self.n_values is not None:
+            options["n"] = int(self._n_rngs[i].choice(self.n_values))
         n = options.get("n", self.config.n)
         if n is not None and (
             isinstance(n, bool) or not (isinstance(n, int | np.integer) and n >= 1)
@@ -466,6 +484,14 @@ class BatchedVectorEnv(VectorEnv):
         if self.host._variability_source is not None:
             out["variability"] = pool.variability[slot]
         return {k: out[k] for k in self.single_observation_space.keys()}  # type: ignore[attr-defined]
+
+    def pairwise_distances(self) -> NDArray[np.float32]:
+        """(B, M, M) float32: driving distances between the objects' viewpoints on the prior
+        map (row ``i``, column ``j``: from object ``i``'s viewpoint to object ``j``'s), capped
+        at the unreachable distance as ``object_distances`` is; 0 on padding rows. Not in the
+        observation (it is fixed per episode): a policy that plans over the set reads it here,
+        a planner from ``PlanningProblem.distances[1:, 1:]``."""
+        return self._pool.node_d[self._slot, self._start, 1:]
 
     def action_masks(self) -> BoolArray:
         """(B, M) bool: the actions each sub-env accepts now (all object rows once it ended)."""

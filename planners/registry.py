@@ -68,6 +68,7 @@ PLANNERS: dict[str, type[Planner] | str] = {
         )
     },
     "ppo": "vsg_sim.rl.planner:PPOPlanner",
+    "set_ppo": "vsg_sim.rl.set_planner:SetPPOPlanner",
 }
 
 #: What meets a need: called with the need, returns its value (``None``: not available).

@@ -5,13 +5,17 @@
     python -m vsg_sim.rl train --timesteps 100000 --seed 0 --out runs/ppo
     python -m vsg_sim.rl evaluate --policy runs/ppo/policy.pt --episodes 60 --n 3 --out runs/ppo
     python -m vsg_sim.rl seeds --seeds 1,2,3,4,5 --workers 2 --out benchmarks/results/rl_seeds
+    python -m vsg_sim.rl train-set --timesteps 300000 --seed 0 --num-envs 128 --out runs/set
 
 ``train`` writes ``policy.pt`` + ``policy.json`` (the network and its card) and ``model.zip``
 (the sb3 model); ``evaluate`` compares the policy with a random valid policy, Coverage and
 ``expected_distance`` on seeded test episodes and writes ``evaluation.json`` / ``.md``;
 ``seeds`` trains one policy per training seed as the shipped one was trained, evaluates each
 on the same episodes and reports every seed and their mean with a scene-clustered interval
-(``seeds.json`` / ``.md``; journalled: ``--resume`` continues).
+(``seeds.json`` / ``.md``; journalled: ``--resume`` continues); ``train-set`` trains the
+set-pointer policy with the project's masked PPO on the batched env and writes the
+validation-selected ``policy.pt`` (the ``set_ppo`` planner's checkpoint), ``last.pt``,
+``policy.json`` and ``progress.jsonl``.
 Needs the optional ``rl`` extra (sb3-contrib) for ``train``.
 """
 
@@ -31,6 +35,7 @@ from vsg_sim.planners import available_planners
 if TYPE_CHECKING:
     from vsg_sim.rl.evaluation import EvalConfig
     from vsg_sim.rl.seeds import SeedsConfig
+    from vsg_sim.rl.set_ppo import SetPPOConfig
     from vsg_sim.rl.training import PPOConfig
 
 #: PPOConfig fields with a generated ``--field-name`` flag (the learning hyper-parameters).
@@ -56,7 +61,15 @@ _PPO_HELP = {
 EVAL_FIELD_FLAGS: tuple[str, ...] = ("max_tries",)
 #: Fields of PPOConfig / EvalConfig that no flag sets, and why (none: every field has one;
 #: ``tests/cli/test_flags_match_configs.py`` checks it).
-FIELDS_WITHOUT_FLAGS: dict[str, dict[str, str]] = {"train": {}, "evaluate": {}}
+FIELDS_WITHOUT_FLAGS: dict[str, dict[str, str]] = {"train": {}, "evaluate": {}, "train-set": {}}
+#: SetPPOConfig fields with a generated flag (every scalar one; n_values, dataset and
+#: pairwise have their own).
+SET_FIELD_FLAGS: tuple[str, ...] = (
+    "timesteps", "seed", "num_envs", "n_steps", "epochs", "minibatches", "learning_rate",
+    "gamma", "gae_lambda", "clip", "ent_coef", "vf_coef", "max_grad_norm", "reward_scale",
+    "split", "max_objects", "variability", "hidden", "heads", "layers", "eval_every",
+    "eval_episodes", "eval_seed", "select_split", "threads",
+)  # fmt: skip
 
 
 def _ints(text: str) -> tuple[int, ...]:
@@ -119,7 +132,58 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--out", type=Path, default=None, help="write evaluation.json and .md here")
     ev.add_argument("--no-progress", action="store_true")
     _add_seeds_parser(sub)
+    _add_train_set_parser(sub)
     return parser
+
+
+def _add_train_set_parser(sub: argparse._SubParsersAction) -> None:
+    from vsg_sim.rl.set_ppo import SetPPOConfig
+
+    d = SetPPOConfig()
+    ts = sub.add_parser("train-set", help="train the set-pointer policy (masked PPO, batched env)")
+    ts.add_argument("--out", type=Path, required=True, help="output folder")
+    ts.add_argument(
+        "--n-values", type=_ints, default=d.n_values, help="changes per episode, e.g. 1,2,3,5"
+    )
+    ts.add_argument("--dataset", default=d.dataset, help="a 3RScan-format folder")
+    ts.add_argument(
+        "--no-pairwise", action="store_true", help="attention without the object distances"
+    )
+    ts.add_argument("--no-progress", action="store_true")
+    add_field_flags(
+        ts,
+        SetPPOConfig,
+        SET_FIELD_FLAGS,
+        {"variability": "'default' (shipped DeltaVSG), a checkpoint, or 'none'"},
+    )
+
+
+def set_config_from_args(args: argparse.Namespace) -> SetPPOConfig:
+    """The :class:`~vsg_sim.rl.set_ppo.SetPPOConfig` of ``train-set``'s flags."""
+    from vsg_sim.rl.set_ppo import SetPPOConfig
+
+    values = field_values(args, SET_FIELD_FLAGS)
+    if str(values["variability"]).lower() == "none":
+        values["variability"] = None
+    return SetPPOConfig(
+        n_values=tuple(args.n_values),
+        dataset=args.dataset,
+        pairwise=not args.no_pairwise,
+        **values,
+    )
+
+
+def _train_set(args: argparse.Namespace) -> int:
+    from vsg_sim.rl.set_ppo import train_set_ppo
+
+    config = set_config_from_args(args)
+    r = train_set_ppo(config, args.out, progress=not args.no_progress)
+    print(
+        f"trained {r.timesteps} steps ({r.episodes} episodes) in {r.wall_s:.0f} s "
+        f"({r.steps_per_s:.0f} steps/s); selected step {r.best_step} on {config.select_split} "
+        f"({r.best_validation_m:.2f} m)\npolicy in {r.out}/policy.pt (card policy.json)"
+    )
+    return 0
 
 
 def _add_seeds_parser(sub: argparse._SubParsersAction) -> None:
@@ -269,7 +333,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     from vsg_sim.rl.training import RLDependencyError
 
     args = build_parser().parse_args(argv)
-    command = {"train": _train, "evaluate": _evaluate, "seeds": _seeds}[args.command]
+    command = {"train": _train, "evaluate": _evaluate, "seeds": _seeds, "train-set": _train_set}[
+        args.command
+    ]
     try:
         return run_command(command, args, out="out")
     except RLDependencyError as exc:  # an ImportError: not among the common expected errors

@@ -138,8 +138,13 @@ def evaluate_policies(config: EvalConfig, progress: bool = True) -> dict[str, An
     from vsg_sim.rl.planner import DEFAULT_POLICY, load_policy
 
     for name in config.planners:  # an unknown planner or a bad policy fails before any work
-        if Need.POLICY in planner_class(name).needs:
-            load_policy(config.policy or DEFAULT_POLICY)
+        cls = planner_class(name)
+        if Need.POLICY in cls.needs:
+            check = getattr(cls, "check_policy", None)
+            if check is not None:
+                check(config.policy)
+            else:
+                load_policy(config.policy or DEFAULT_POLICY)
     env = make_env(
         variability="default",
         dataset=config.dataset,
