@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -105,7 +106,7 @@ def test_tiny_training_run_writes_a_selected_checkpoint_the_planner_plays(
     from vsg_sim.rl.evaluation import run_planner_episode
     from vsg_sim.rl.factory import make_env
 
-    env = make_env(variability=None, dataset=synthetic_root, split="validation", max_objects=96)
+    env = make_env(dataset=synthetic_root, split="validation", max_objects=96)  # predictions
     # the planner plays one episode of the env through the one episode loop
     from vsg_sim.planners import planner_class
 
@@ -132,6 +133,8 @@ def test_planner_scores_equal_the_network_on_the_batched_env(synthetic_root: Pat
 
     dist = host.distance_matrix()
     problem = planning_problem(host, np.where(np.isfinite(dist), dist, 1e4), 1, 0)
+    k = problem.n_objects  # the network reads no probabilities; the planner's need wants some
+    problem = dataclasses.replace(problem, change_probs=np.zeros((k, 3)))
     planner = SetPPOPlanner(network=net)
     planner.reset(problem)
     n = problem.n_objects

@@ -283,7 +283,7 @@ def _minibatches(roll: _Rollout, count: int, rng: np.random.Generator) -> list[n
     sizes = _rows_used(roll.mask.reshape(-1, roll.mask.shape[-1])[live])
     order = live[np.lexsort((rng.random(len(live)), sizes))]
     chunks = [c for c in np.array_split(order, count) if len(c)]
-    rng.shuffle(chunks)  # type: ignore[arg-type]
+    rng.shuffle(chunks)
     return chunks
 
 
