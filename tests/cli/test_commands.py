@@ -19,7 +19,7 @@ from vsg_sim.cli.main import COMMANDS, main
 #: Every command line of ``vsg-sim``: the commands and the subcommands of those that have them.
 SUBCOMMANDS: dict[str, tuple[str, ...]] = {
     "data": ("generate", "validate", "stats", "labels"),
-    "rl": ("train", "evaluate", "seeds"),
+    "rl": ("train", "evaluate", "seeds", "train-set"),
 }
 COMMAND_LINES = [
     (command, *sub)
@@ -41,6 +41,9 @@ TINY_RUNS: dict[str, tuple[str, ...]] = {
     "rl train": ("tests.rl.test_training::test_train_then_evaluate_smoke",),
     "rl evaluate": ("tests.rl.test_training::test_train_then_evaluate_smoke",),
     "rl seeds": ("tests.rl.test_training::test_seeds_train_evaluate_and_summarise",),
+    "rl train-set": (
+        "tests.rl.test_set_policy::test_tiny_training_run_writes_a_selected_checkpoint_the_planner_plays",
+    ),
     "demo": ("tests.cli.test_commands::test_demo_quick",),
 }  # fmt: skip
 

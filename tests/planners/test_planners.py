@@ -39,6 +39,15 @@ def _make(name: str, ep=None):  # type: ignore[no-untyped-def]
         kw["class_rates"] = CLASS_RATES
     if name == "adaptive_activity":
         kw["activity_weights"] = np.exp(-0.5 * np.linspace(-2, 2, 9) ** 2)
+    if name == "set_ppo":  # no shipped checkpoint: an untrained network (seeded) plays
+        import torch
+
+        from vsg_sim.envs.observation import flat_feature_names
+        from vsg_sim.rl.set_policy import SetPointerNetwork, SetPolicyConfig
+
+        torch.manual_seed(0)
+        config = SetPolicyConfig(len(flat_feature_names(True)), hidden=16, layers=1)
+        kw["network"] = SetPointerNetwork(config)
     return make_planner(name, **kw)
 
 
