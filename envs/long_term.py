@@ -189,7 +189,6 @@ class VSGLongTermEnv(gym.Env[Any, Any]):
         info.update(visit=self._visit, day=self._day(self._visit))
         return self._obs(obs), info
 
-
     def _obs(self, inner_obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         m = self.inner.config.max_objects
         since = np.full(m, NEVER, dtype=np.float32)

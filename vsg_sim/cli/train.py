@@ -51,6 +51,8 @@ _L = LabelConfig()
 #: Fields of :class:`TrainConfig` (``embedding.*``, ``labels.*`` for the nested configs) that
 #: no flag sets, and why (none: every field has one; ``tests/cli/test_flags_match_configs.py``).
 FIELDS_WITHOUT_FLAGS: dict[str, str] = {}
+#: Flags that say how a run starts, not what it makes (left out of the recorded command).
+_RUN_FLAGS = ("--resume", "--restart")
 
 
 def _on(flag: bool) -> str:
@@ -229,6 +231,14 @@ def build_parser() -> argparse.ArgumentParser:
         default=1,
         help="torch threads (1: bit-identical runs; with more, float reductions vary run to run)",
     )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run saved in OUT.progress.pt (same options) from its last epoch",
+    )
+    p.add_argument(
+        "--restart", action="store_true", help="discard an interrupted run's OUT.progress.pt"
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--quiet", action="store_true", help="no per-epoch lines")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -264,10 +274,29 @@ def provenance(args: argparse.Namespace, config: TrainConfig, root: Path) -> dic
         "data": str(root),
         "data_seed": data_seed,
         "data_index_sha256": file_digest(Path(root) / "3RScan.json"),
-        "command": " ".join(["python -m vsg_sim.train", *args.argv]),
+        # the command that makes this checkpoint: a resume's --resume is not part of it
+        "command": " ".join(
+            ["python -m vsg_sim.train", *(a for a in args.argv if a not in _RUN_FLAGS)]
+        ),
         **training_record(config),
         **setting_record(setting),
     }
+
+
+def training_progress(args: argparse.Namespace, config: TrainConfig, root: Path) -> Any:
+    """The run's :class:`~vsg_sim.learning.training_progress.TrainingProgress` beside
+    ``--out``, fingerprinted by every option that changes the checkpoint."""
+    from vsg_sim.learning.training_progress import TrainingProgress, progress_path
+    from vsg_sim.runtime.journal import file_digest
+
+    options = {
+        **config.to_dict(),
+        "data": str(root),
+        "data_index_sha256": file_digest(Path(root) / "3RScan.json"),
+        "max_train_pairs": args.max_train_pairs,
+        "threads": args.threads,
+    }
+    return TrainingProgress(progress_path(args.out), options, args.resume, args.restart)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -283,6 +312,8 @@ def run(args: argparse.Namespace) -> int:
     taxonomy = default_taxonomy()
     t0 = time.perf_counter()
     root = data_root(args)
+    checkpoints = training_progress(args, config, root)
+    checkpoints.start()  # refuses other options or an interrupted run before any work
     dataset = load_dataset(root, taxonomy)
     t_load = time.perf_counter() - t0
 
@@ -302,6 +333,7 @@ def run(args: argparse.Namespace) -> int:
         log=log,
         max_train_pairs=args.max_train_pairs,
         futures=futures,
+        checkpoints=checkpoints,
     )
     meta = provenance(args, config, root)
     save_checkpoint(out, result, metadata=meta)
@@ -324,6 +356,7 @@ def run(args: argparse.Namespace) -> int:
         **{k: v for k, v in meta.items() if k != "command"},
     }
     atomic_write_text(out.with_name(out.name + ".json"), json.dumps(summary, indent=2) + "\n")
+    checkpoints.finish()
     if args.json:
         print(json.dumps(summary, indent=2))
     else:

@@ -69,6 +69,12 @@ from vsg_sim.learning.training_config import (
     Sampling,
     TrainConfig,
 )
+from vsg_sim.learning.training_progress import (
+    EpochLoop,
+    TrainingProgress,
+    loop_state,
+    restore_loop,
+)
 from vsg_sim.synth.sampled_outcomes import SampledOutcomes
 
 __all__ = [
@@ -244,26 +250,6 @@ def _forward_groups(model: ChangeModel, groups: Sequence[_Group]) -> tuple[Tenso
     return logits[rows], y, mask
 
 
-@dataclass
-class _EarlyStopping:
-    """The best epoch by validation mean AUROC, its weights, and the epochs since it."""
-
-    patience: int
-    score: float = -math.inf
-    epoch: int = 0
-    state: dict[str, Tensor] | None = None
-    bad: int = 0
-
-    def update(self, model: ChangeModel, score: float, epoch: int) -> bool:
-        """Record ``epoch``'s ``score`` (its weights if it is the best); True: stop now."""
-        if score > self.score + 1e-4 or self.state is None:
-            self.score, self.epoch, self.bad = score, epoch, 0
-            self.state = {k: v.detach().clone() for k, v in model.state_dict().items()}
-            return False
-        self.bad += 1
-        return self.bad >= self.patience
-
-
 def _epoch_order(groups: Sequence[_Group], sampling: Sampling, gen: torch.Generator) -> list[int]:
     """The source graphs of one epoch: a seeded permutation, or (``"positives"``) a draw with
     replacement weighted by the pairs' 1 + positives."""
@@ -306,6 +292,7 @@ def fit_graphs(
     log: Callable[[str], None] | None = None,
     train_groups: Sequence[int] | None = None,
     val_groups: Sequence[int] | None = None,
+    checkpoints: TrainingProgress | None = None,
 ) -> tuple[list[dict[str, float]], int, list[float]]:
     """Train ``model`` in place on labelled graphs (seeded by ``config.seed``).
 
@@ -318,7 +305,9 @@ def fit_graphs(
     drawn with replacement, with probability proportional to their pairs' 1 + positives.
 
     Non-trainable models (class prior, oracle) are fitted with ``fit_statistics`` only.
-    The best state (validation mean AUROC) is loaded back at the end.
+    The best state (validation mean AUROC) is loaded back at the end. ``checkpoints`` saves
+    the loop's state after every epoch and, when resuming, continues from the saved one
+    (:mod:`vsg_sim.learning.training_progress`): the result is the uninterrupted run's.
 
     Returns:
         (history, best epoch (0 for non-trainable models), positive weights).
@@ -337,15 +326,16 @@ def fit_graphs(
     groups = _group(train_graphs, train_groups)
     val = _group(val_graphs, val_groups)
     val_chunks = [list(range(i, min(i + 64, len(val)))) for i in range(0, len(val), 64)]
-    history: list[dict[str, float]] = []
-    best = _EarlyStopping(config.patience)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(config.seed)
         model.reset_parameters()
         model.set_calibration(None)  # raw logits while training; fitted afterwards
         opt = torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+        saved = checkpoints.start() if checkpoints is not None else None
+        # after every draw above: the saved states (if any) replace them
+        loop = restore_loop(saved, model, opt, gen, config.patience)
         bar = tqdm(
-            range(1, config.epochs + 1),
+            loop.epochs(config.epochs),
             desc=f"train {model.name}",
             disable=not progress,
             unit="epoch",
@@ -356,22 +346,34 @@ def fit_graphs(
             order = _epoch_order(groups, config.sampling, gen)
             loss = _train_epoch(model, opt, groups, order, config, w)
             val_auc = _val_auroc(model, val, val_chunks)
-            seconds = time.perf_counter() - t0
-            rec = {"epoch": epoch, "loss": loss, "val_auroc": val_auc, "seconds": seconds}
-            history.append(rec)
-            bar.set_postfix(loss=f"{loss:.4f}", val_auroc=f"{val_auc:.4f}")
-            if log is not None:
-                log(
-                    f"epoch {epoch:3d}  loss {loss:.4f}  val mean AUROC {val_auc:.4f}  "
-                    f"({seconds:.1f} s)"
-                )
-            if best.update(model, val_auc, epoch):
+            _record(loop, epoch, loss, val_auc, time.perf_counter() - t0, bar, log)
+            stop = loop.best.update(model, val_auc, epoch)
+            loop.done = stop or epoch == config.epochs
+            if checkpoints is not None:
+                checkpoints.save(loop_state(loop, epoch, model, opt, gen))
+            if stop:
                 break
         bar.close()
-    if best.state is not None:
-        model.load_state_dict(best.state)
+    if loop.best.state is not None:
+        model.load_state_dict(loop.best.state)
     model.eval()
-    return history, best.epoch, w.tolist()
+    return loop.history, loop.best.epoch, w.tolist()
+
+
+def _record(
+    loop: EpochLoop,
+    epoch: int,
+    loss: float,
+    val_auc: float,
+    seconds: float,
+    bar: Any,
+    log: Callable[[str], None] | None,
+) -> None:
+    """An epoch's history entry, progress bar and log line."""
+    loop.history.append({"epoch": epoch, "loss": loss, "val_auroc": val_auc, "seconds": seconds})
+    bar.set_postfix(loss=f"{loss:.4f}", val_auroc=f"{val_auc:.4f}")
+    if log is not None:
+        log(f"epoch {epoch:3d}  loss {loss:.4f}  val mean AUROC {val_auc:.4f}  ({seconds:.1f} s)")
 
 
 @torch.no_grad()
@@ -488,6 +490,7 @@ def train(
     log: Callable[[str], None] | None = None,
     max_train_pairs: int | None = None,
     futures: SampledOutcomes | None = None,
+    checkpoints: TrainingProgress | None = None,
 ) -> TrainResult:
     """Train ``config.model`` on ``dataset`` (see the module docstring for the pipeline).
 
@@ -501,6 +504,8 @@ def train(
         futures: further outcomes of the training reference -> rescan pairs
             (:func:`vsg_sim.learning.sampled_outcomes.load_sampled_outcomes`); needed when ``config.futures > 1``,
             of which the first ``config.futures - 1`` are used.
+        checkpoints: the run's epoch checkpoints (:mod:`vsg_sim.learning.training_progress`):
+            saved after every epoch; with ``resume`` the run continues from the last one.
     """
     config = config or TrainConfig()
     if dataset.taxonomy_digest and dataset.taxonomy_digest != taxonomy.digest():
@@ -524,6 +529,7 @@ def train(
         log,
         train_groups=source_groups(data.train_keys),
         val_groups=source_groups(data.val_keys),
+        checkpoints=checkpoints,
     )
     val_preds = _calibrated_predictions(model, data.val_graphs, config, say)
     thresholds = choose_thresholds(val_preds)
