@@ -7,7 +7,8 @@
     python -m vsg_sim.rl seeds --seeds 1,2,3,4,5 --workers 2 --out benchmarks/results/rl_seeds
 
 ``train`` writes ``policy.pt`` + ``policy.json`` (the network and its card) and ``model.zip``
-(the sb3 model); ``evaluate`` compares the policy with a random valid policy, Coverage and
+(the sb3 model), and saves the whole run every ``--checkpoint-every`` steps so that
+``--resume`` continues it with the same result (:mod:`vsg_sim.rl.train_progress`); ``evaluate`` compares the policy with a random valid policy, Coverage and
 ``expected_distance`` on seeded test episodes and writes ``evaluation.json`` / ``.md``;
 ``seeds`` trains one policy per training seed as the shipped one was trained, evaluates each
 on the same episodes and reports every seed and their mean with a scene-clustered interval
@@ -52,6 +53,8 @@ _PPO_HELP = {
     "hidden": "width of the object-set network",
     "reward_scale": "rewards are multiplied by this for learning",
 }
+#: Default of ``train --checkpoint-every`` (env steps; a rollout of the defaults is 512).
+CHECKPOINT_EVERY = 10_000
 #: EvalConfig fields with a generated ``--field-name`` flag.
 EVAL_FIELD_FLAGS: tuple[str, ...] = ("max_tries",)
 #: Fields of PPOConfig / EvalConfig that no flag sets, and why (none: every field has one;
@@ -95,6 +98,18 @@ def build_parser() -> argparse.ArgumentParser:
         default=train_d.variability,
         help="'default' (shipped DeltaVSG), a checkpoint, or 'none'",
     )
+    tr.add_argument(
+        "--checkpoint-every",
+        type=int,
+        default=CHECKPOINT_EVERY,
+        metavar="STEPS",
+        help="save the whole run (model, envs, RNG states) at the first rollout boundary "
+        f"after every STEPS env steps, for --resume ({CHECKPOINT_EVERY}; 0: never)",
+    )
+    tr.add_argument(
+        "--resume", action="store_true", help="continue the run saved in --out (same options)"
+    )
+    tr.add_argument("--restart", action="store_true", help="discard an interrupted run in --out")
     tr.add_argument("--no-progress", action="store_true")
     hyper = tr.add_argument_group(
         "learning", "PPOConfig fields; PPO's own in sb3's names and per env"
@@ -239,7 +254,14 @@ def _train(args: argparse.Namespace) -> int:
     from vsg_sim.rl.training import train_ppo
 
     config = ppo_config_from_args(args)
-    result = train_ppo(config, args.out, progress=not args.no_progress)
+    result = train_ppo(
+        config,
+        args.out,
+        progress=not args.no_progress,
+        checkpoint_every=args.checkpoint_every or None,
+        resume=args.resume,
+        restart=args.restart,
+    )
     print(
         f"trained {result.timesteps} steps ({result.episodes} episodes) in {result.wall_s:.0f} s; "
         f"mean distance of the last 100 episodes {result.mean_distance_last_100:.2f} m\n"

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import pickle
 import platform
 import time
 from dataclasses import asdict, dataclass
@@ -136,6 +137,15 @@ class ScaledReward(gymnasium.RewardWrapper[Any, Any]):
     def reward(self, reward: Any) -> float:
         return float(reward) * self.scale
 
+    def snapshot(self) -> bytes:
+        """The wrapped env as it stands (mid-episode: its world, generators, step count),
+        pickled where it lives (a subprocess worker too), for a training checkpoint."""
+        return pickle.dumps(self.env, protocol=pickle.HIGHEST_PROTOCOL)
+
+    def restore(self, blob: bytes) -> None:
+        """Continue with the env of :meth:`snapshot` (the inverse)."""
+        self.env = pickle.loads(blob)
+
 
 class _MakeTrainingEnv:
     """A picklable env factory (subprocess workers); ``variability`` is the precomputed table
@@ -174,22 +184,80 @@ class TrainResult:
     mean_distance_last_100: float
 
 
-def train_ppo(config: PPOConfig, out: Path | str, progress: bool = True) -> TrainResult:
-    """Train MaskablePPO with the object-set policy; write the policy files into ``out``."""
+def train_ppo(
+    config: PPOConfig,
+    out: Path | str,
+    progress: bool = True,
+    *,
+    checkpoint_every: int | None = None,
+    resume: bool = False,
+    restart: bool = False,
+) -> TrainResult:
+    """Train MaskablePPO with the object-set policy; write the policy files into ``out``.
+
+    ``checkpoint_every`` env steps (at the next rollout boundary) the run's whole state is
+    saved in ``out``; ``resume`` continues from it, giving the uninterrupted run's policy
+    (:mod:`vsg_sim.rl.train_progress`); ``restart`` discards it.
+    """
     sb3c = require_sb3()
     import torch
 
-    from vsg_sim.rl.policy import object_set_policy_class
+    from vsg_sim.rl.train_progress import PPOProgress
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    checkpoints = PPOProgress(out, _fingerprint(config), checkpoint_every, resume, restart)
+    saved = checkpoints.start()  # refuses other options before any work
     torch.set_num_threads(1)  # tiny networks: threads only add noise and contention
     venv = _training_envs(config)
     probe = venv.observation_space.shape
-    f, with_var = _object_features(config)
+    f, _ = _object_features(config)
     if probe is None or (probe[0] - 1) != config.max_objects * f:
         raise RuntimeError(f"unexpected flat observation shape {probe} for F={f}")
-    model = sb3c.MaskablePPO(
+    distances: list[float] = []
+    before = 0.0
+    if saved is None:
+        model = _new_model(sb3c, config, venv)
+    else:
+        model, resumed = checkpoints.restore(saved, sb3c.MaskablePPO, venv)
+        distances, before = resumed.distances, resumed.wall_s
+    t0 = time.perf_counter()
+    clock = lambda: before + time.perf_counter() - t0  # noqa: E731
+    model.learn(
+        total_timesteps=config.timesteps - int(model.num_timesteps),
+        callback=_progress_callback(config.timesteps, progress, distances, checkpoints, clock),
+        reset_num_timesteps=saved is None,
+    )
+    wall = clock()
+    venv.close()
+    mean_last = float(np.nanmean(distances[-100:])) if distances else math.nan
+    _save_policy(out, model, _policy_card(config, model, len(distances), wall, mean_last))
+    checkpoints.finish()
+    return TrainResult(
+        out=out,
+        timesteps=int(model.num_timesteps),
+        wall_s=wall,
+        episodes=len(distances),
+        mean_distance_last_100=mean_last,
+    )
+
+
+def _fingerprint(config: PPOConfig) -> dict[str, Any]:
+    """The options a resumed run must share: the config and the digests of its inputs."""
+    from vsg_sim.runtime.journal import file_digest
+
+    data = None if config.dataset is None else file_digest(Path(config.dataset) / "3RScan.json")
+    model = config.variability
+    model_digest = None if model in (None, "default") else file_digest(str(model))
+    return {**asdict(config), "dataset_sha256": data, "variability_sha256": model_digest}
+
+
+def _new_model(sb3c: Any, config: PPOConfig, venv: Any) -> Any:
+    """A fresh MaskablePPO with the object-set policy on ``venv``."""
+    from vsg_sim.rl.policy import object_set_policy_class
+
+    f, with_var = _object_features(config)
+    return sb3c.MaskablePPO(
         object_set_policy_class(),
         venv,
         n_steps=config.n_steps,
@@ -208,23 +276,6 @@ def train_ppo(config: PPOConfig, out: Path | str, progress: bool = True) -> Trai
         seed=config.seed,
         device="cpu",
         verbose=0,
-    )
-    distances: list[float] = []
-    t0 = time.perf_counter()
-    model.learn(
-        total_timesteps=config.timesteps,
-        callback=_progress_callback(config.timesteps, progress, distances),
-    )
-    wall = time.perf_counter() - t0
-    venv.close()
-    mean_last = float(np.nanmean(distances[-100:])) if distances else math.nan
-    _save_policy(out, model, _policy_card(config, model, len(distances), wall, mean_last))
-    return TrainResult(
-        out=out,
-        timesteps=int(model.num_timesteps),
-        wall_s=wall,
-        episodes=len(distances),
-        mean_distance_last_100=mean_last,
     )
 
 
@@ -256,9 +307,12 @@ def _training_envs(config: PPOConfig) -> Any:
     return venv
 
 
-def _progress_callback(total: int, progress: bool, distances: list[float]) -> Any:
-    """An sb3 callback that appends every finished episode's total distance to ``distances``
-    and shows a progress bar (``progress``) with the mean of the last 100."""
+def _progress_callback(
+    total: int, progress: bool, distances: list[float], checkpoints: Any, clock: Any
+) -> Any:
+    """An sb3 callback that appends every finished episode's total distance to ``distances``,
+    shows a progress bar (``progress``) with the mean of the last 100 and saves the run at
+    rollout boundaries when ``checkpoints`` says it is due."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     class Progress(BaseCallback):
@@ -269,7 +323,15 @@ def _progress_callback(total: int, progress: bool, distances: list[float]) -> An
         def _on_training_start(self) -> None:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, desc="ppo", unit="step", disable=not progress)
+            done = int(self.model.num_timesteps)
+            self.bar = tqdm(
+                total=total, initial=done, desc="ppo", unit="step", disable=not progress
+            )
+
+        def _on_rollout_start(self) -> None:
+            steps = int(self.model.num_timesteps)
+            if steps > 0 and checkpoints.due(steps):
+                checkpoints.save(self.model, self.training_env, distances, clock())
 
         def _on_step(self) -> bool:
             for info in self.locals.get("infos", ()):

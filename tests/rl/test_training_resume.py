@@ -1,0 +1,88 @@
+"""``vsg-sim rl train --resume``: killed with SIGKILL at any point, the resumed run's policy
+equals an uninterrupted run's bit for bit; other options are refused.
+
+Real subprocesses, 256 steps on the 12-scene set, a rollout of 32 steps, a checkpoint every
+64 (at 64, 128 and 192 steps); each kill point is exact (:mod:`tests.runtime.kill_points`)."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from tests.runtime.kill_points import KillPoint, run_cli, run_killed
+
+pytest.importorskip("sb3_contrib")
+
+ENTRY = "vsg_sim.cli.rl:main"
+SAVE = "vsg_sim.rl.train_progress:atomic_write_bytes"
+#: After the first checkpoint, while writing the second, after the last (192 steps), and
+#: after the policy files (before the progress file is removed).
+POINTS = (
+    KillPoint(SAVE, 1, "after"),
+    KillPoint(SAVE, 2, "before"),
+    KillPoint(SAVE, 3, "after"),
+    KillPoint("vsg_sim.rl.training:atomic_write_text", 1, "after"),
+)
+
+
+def _args(root: Path, out: Path, *extra: str) -> list[str]:
+    return ["train", "--out", str(out), "--timesteps", "256", "--n-envs", "1", "--split",
+            "train", "--dataset", str(root), "--n-steps", "32", "--batch-size", "32",
+            "--n-epochs", "2", "--checkpoint-every", "64", "--no-progress", *extra]  # fmt: skip
+
+
+def _same_policy(a: Path, b: Path) -> None:
+    assert (a / "policy.pt").read_bytes() == (b / "policy.pt").read_bytes()
+    card = lambda p: {k: v for k, v in json.loads((p / "policy.json").read_text()).items()  # noqa: E731
+                      if k != "wall_s"}  # fmt: skip
+    assert card(a) == card(b)
+    with zipfile.ZipFile(a / "model.zip") as za, zipfile.ZipFile(b / "model.zip") as zb:
+        for name in ("policy.pth", "policy.optimizer.pth", "pytorch_variables.pth"):
+            assert za.read(name) == zb.read(name), name
+
+
+@pytest.fixture(scope="module")
+def reference(synthetic_root: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("ppo-ref")
+    res = run_cli(ENTRY, _args(synthetic_root, out))
+    assert res.returncode == 0, res.stderr
+    assert not (out / "train.progress.pkl").exists()
+    return out
+
+
+@pytest.mark.parametrize("point", POINTS, ids=str)
+def test_kill_9_then_resume_gives_the_same_policy(
+    point: KillPoint, reference: Path, synthetic_root: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "ppo"
+    run_killed(ENTRY, _args(synthetic_root, out), point)
+    assert (out / "train.progress.pkl").exists()
+    res = run_cli(ENTRY, _args(synthetic_root, out, "--resume"))
+    assert res.returncode == 0, res.stderr
+    _same_policy(out, reference)
+    assert not (out / "train.progress.pkl").exists() and not list(out.glob(".*.tmp"))
+
+
+def test_resume_with_other_options_is_refused(synthetic_root: Path, tmp_path: Path) -> None:
+    out = tmp_path / "ppo"
+    run_killed(ENTRY, _args(synthetic_root, out), POINTS[0])
+    res = run_cli(ENTRY, _args(synthetic_root, out, "--resume", "--seed", "1"))
+    assert res.returncode == 2 and "differs in: seed (0 -> 1)" in res.stderr, res.stderr
+    res = run_cli(ENTRY, _args(synthetic_root, out))
+    assert res.returncode == 2 and "--resume continues it, --restart discards it" in res.stderr
+    res = run_cli(ENTRY, _args(synthetic_root, tmp_path / "other", "--resume"))
+    assert res.returncode == 2 and "nothing to resume" in res.stderr
+
+
+def test_subprocess_envs_resume_to_the_same_policy(synthetic_root: Path, tmp_path: Path) -> None:
+    """Two envs in spawned workers: each worker's env is restored in that worker."""
+    vec = ("--n-envs", "2", "--vec", "subproc", "--n-steps", "16")
+    ref, out = tmp_path / "ref", tmp_path / "ppo"
+    assert run_cli(ENTRY, _args(synthetic_root, ref, *vec)).returncode == 0
+    run_killed(ENTRY, _args(synthetic_root, out, *vec), KillPoint(SAVE, 2, "after"))
+    res = run_cli(ENTRY, _args(synthetic_root, out, *vec, "--resume"))
+    assert res.returncode == 0, res.stderr
+    _same_policy(out, ref)
