@@ -60,6 +60,16 @@ class KillPoint:
         return f"{self.when}-{module.rsplit('.', 1)[-1]}.{name}-{self.nth}"
 
 
+#: The points of every journalled job (:func:`vsg_sim.runtime.run_journalled`): after the
+#: header line (no task finished), after the first task's line, and at the commit point (the
+#: staged manifest written, nothing renamed into ``OUT`` yet).
+JOURNAL_POINTS = (
+    KillPoint("vsg_sim.runtime.journal:JournalWriter.append", 1, "after"),
+    KillPoint("vsg_sim.runtime.journal:JournalWriter.append", 2, "after"),
+    KillPoint("vsg_sim.runtime.run_folder:roll_forward", 1, "before"),
+)
+
+
 def _env() -> dict[str, str]:
     return {
         **os.environ,
