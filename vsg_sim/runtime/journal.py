@@ -40,6 +40,7 @@ __all__ = [
     "array_from_json",
     "array_to_json",
     "check_same_run",
+    "differing_options",
     "file_digest",
     "fingerprint",
     "new_header",
@@ -195,14 +196,53 @@ def check_same_run(state: JournalState, config_hash: str, options: Mapping[str, 
     """Refuse to resume a journal written with other options (the message lists them)."""
     if state.header.get("config_hash") == config_hash:
         return
-    old = state.header.get("config", {})
-    differ = sorted(k for k in set(old) | set(options) if old.get(k) != options.get(k))
-    shown = ", ".join(f"{k} ({old.get(k)!r} -> {options.get(k)!r})" for k in differ[:4])
+    shown = ", ".join(
+        f"{name} ({_short(a)} -> {_short(b)})"
+        for name, (a, b) in differing_options(state.header.get("config", {}), options)[:4]
+    )
     raise JournalError(
         f"{state.path}: the run there used other options, so --resume would mix two runs "
         f"(differs in: {shown or 'the configuration hash'}); resume with the same options, or "
         "pass --restart to discard it"
     )
+
+
+def _leaves(obj: Any, prefix: str, out: dict[str, Any]) -> dict[str, Any]:
+    """Every scalar of nested dicts / lists by its path (``tasks[*].config.epochs``: list
+    positions are one name, so a change in every task is named once)."""
+    if isinstance(obj, Mapping):
+        for k, v in obj.items():
+            _leaves(v, f"{prefix}.{k}" if prefix else str(k), out)
+    elif isinstance(obj, list | tuple):
+        for v in obj:
+            _leaves(v, f"{prefix}[*]", out)
+    else:
+        out.setdefault(prefix, obj)  # the first task's value
+    return out
+
+
+def differing_options(
+    old: Mapping[str, Any], new: Mapping[str, Any]
+) -> list[tuple[str, tuple[Any, Any]]]:
+    """``(name, (old, new))`` of every option that differs, named down to the nested field
+    that differs (``seed``, ``tasks[*].config.epochs``): top-level options first."""
+    differ: list[tuple[str, tuple[Any, Any]]] = []
+    for key in sorted(set(old) | set(new)):
+        a, b = old.get(key), new.get(key)
+        if a == b:
+            continue
+        if isinstance(a, Mapping | list | tuple) and isinstance(b, Mapping | list | tuple):
+            la, lb = _leaves(a, key, {}), _leaves(b, key, {})
+            nested = [(n, (la.get(n), lb.get(n))) for n in sorted(set(la) | set(lb))]
+            differ += [(n, v) for n, v in nested if v[0] != v[1]] or [(key, (a, b))]
+        else:
+            differ.append((key, (a, b)))
+    return sorted(differ, key=lambda d: ("[" in d[0] or "." in d[0], d[0]))
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 class JournalWriter:

@@ -1,0 +1,74 @@
+"""``python -m vsg_sim.experiments --resume``: Table I killed with SIGKILL at any point (no run
+finished, one run, the commit point), the resumed run's tables equal an uninterrupted run's
+(timings aside); other options are refused naming them.
+
+Real subprocesses on the 12-scene set: one seed, one epoch, two models (2 journalled runs)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from tests.runtime.kill_points import JOURNAL_POINTS, KillPoint, run_cli, run_killed
+from vsg_sim.runtime.run_folder import run_dir_name, verify_outputs
+
+ENTRY = "vsg_sim.cli.experiments:main"
+JOB = "experiments"
+#: Keys that time the run (anywhere in results.json).
+TIMINGS = ("seconds", "task_seconds", "workers", "command", "executor")
+
+
+def _args(root: Path, out: Path, *extra: str) -> list[str]:
+    return ["--data", str(root), "--out", str(out), "--seeds", "0", "--epochs", "1",
+            "--patience", "1", "--models", "mlp,class_prior", "--tables", "1",
+            "--no-progress", "--quiet", *extra]  # fmt: skip
+
+
+def _strip(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _strip(v) for k, v in obj.items() if k not in TIMINGS}
+    if isinstance(obj, list):
+        return [_strip(v) for v in obj]
+    return obj
+
+
+def _outputs(out: Path) -> tuple[Any, ...]:
+    """The tables; in the markdown the command (its --out and --resume) is the runs' own."""
+    doc = _strip(json.loads((out / "results.json").read_text()))
+    doc.pop("runs_resumed")
+    doc["markdown"] = doc["markdown"].replace(str(out), "OUT").replace(" --resume", "")
+    table = _strip(json.loads((out / "table1.json").read_text()))
+    return doc, table, (out / "table1.md").read_bytes()
+
+
+@pytest.fixture(scope="module")
+def reference(synthetic_root: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("exp-ref") / "run"
+    res = run_cli(ENTRY, _args(synthetic_root, out))
+    assert res.returncode == 0, res.stderr
+    return out
+
+
+@pytest.mark.parametrize("point", JOURNAL_POINTS, ids=str)
+def test_kill_9_then_resume_gives_the_same_tables(
+    point: KillPoint, reference: Path, synthetic_root: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "run"
+    run_killed(ENTRY, _args(synthetic_root, out), point)
+    assert not (out / "results.json").exists() and (out / run_dir_name(JOB)).is_dir()
+    res = run_cli(ENTRY, _args(synthetic_root, out, "--resume"))
+    assert res.returncode == 0, res.stderr
+    assert _outputs(out) == _outputs(reference)
+    verify_outputs(out, JOB)
+    assert not (out / run_dir_name(JOB)).exists()
+
+
+def test_resume_with_other_options_is_refused(synthetic_root: Path, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    run_killed(ENTRY, _args(synthetic_root, out), JOURNAL_POINTS[1])
+    res = run_cli(ENTRY, _args(synthetic_root, out, "--resume", "--epochs", "2"))
+    assert res.returncode == 2, res.stderr
+    assert "differs in: tasks[*].config.epochs (1 -> 2)" in res.stderr, res.stderr
