@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from tests.runtime.kill_points import KillPoint, run_cli, run_killed
+from tests.runtime.kill_points import KillPoint, run_cli, run_full_disk, run_killed
 
 ENTRY = "vsg_sim.cli.train:main"
 PROGRESS = "vsg_sim.learning.training_progress:atomic_write_bytes"
@@ -91,3 +91,28 @@ def test_resume_with_other_options_is_refused(synthetic_root: Path, tmp_path: Pa
     assert res.returncode == 2 and "nothing to resume" in res.stderr
     res = run_cli(ENTRY, _args(synthetic_root, out, "--restart"))
     assert res.returncode == 0, res.stderr
+
+
+CHECK = f"""
+import io, sys, torch
+from pathlib import Path
+mnt = Path(sys.argv[1])
+{__import__("inspect").getsource(_without_timings)}
+print("SAME" if _without_timings(mnt / "run" / "model.pt") == _without_timings(mnt / "ref" / "model.pt") else "DIFFERENT")
+"""
+
+
+@pytest.mark.slow
+def test_full_disk_is_an_error_naming_the_file_then_resume(
+    synthetic_root: Path, tmp_path: Path
+) -> None:
+    """A real full tmpfs: room for the first epoch's progress (6 MB) but not for the second's
+    beside it: exit 2 naming the file, epoch 1 kept; with room again --resume finishes with
+    the uninterrupted run's checkpoint."""
+    args = _args(synthetic_root, Path("{OUT}") / "model.pt")
+    out = run_full_disk(ENTRY, args, 32, 9_000_000, tmp_path / "mnt", CHECK)
+    first = next(line for line in out.splitlines() if line.startswith("FIRST"))
+    assert first.startswith("FIRST 2 error: ") and "model.pt.progress.pt: cannot write" in first
+    assert "No space left" in first, first
+    assert "LEFT ['model.pt.progress.pt']" in out, out
+    assert "RESUMED 0" in out and "REFERENCE 0" in out and "SAME" in out, out

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.runtime.kill_points import KillPoint, run_cli, run_killed
+from tests.runtime.kill_points import KillPoint, run_cli, run_full_disk, run_killed
 
 pytest.importorskip("sb3_contrib")
 
@@ -86,3 +86,28 @@ def test_subprocess_envs_resume_to_the_same_policy(synthetic_root: Path, tmp_pat
     res = run_cli(ENTRY, _args(synthetic_root, out, *vec, "--resume"))
     assert res.returncode == 0, res.stderr
     _same_policy(out, ref)
+
+
+CHECK = """
+import sys
+from pathlib import Path
+mnt = Path(sys.argv[1])
+same = (mnt / "run" / "policy.pt").read_bytes() == (mnt / "ref" / "policy.pt").read_bytes()
+print("SAME" if same else "DIFFERENT")
+"""
+
+
+@pytest.mark.slow
+def test_full_disk_is_an_error_naming_the_file_then_resume(
+    synthetic_root: Path, tmp_path: Path
+) -> None:
+    """A real full tmpfs: room for the first checkpoint (14 MB) but not for the second beside
+    it: exit 2 naming the file, the first kept; with room again --resume finishes with the
+    uninterrupted run's policy."""
+    args = _args(synthetic_root, Path("{OUT}"))
+    out = run_full_disk(ENTRY, args, 64, 20_000_000, tmp_path / "mnt", CHECK)
+    first = next(line for line in out.splitlines() if line.startswith("FIRST"))
+    assert first.startswith("FIRST 2 error: ") and "train.progress.pkl: cannot write" in first
+    assert "No space left" in first, first
+    assert "LEFT ['train.progress.pkl']" in out, out
+    assert "RESUMED 0" in out and "REFERENCE 0" in out and "SAME" in out, out

@@ -99,3 +99,65 @@ def run_cli(entry: str, args: list[str], timeout: float = 120) -> subprocess.Com
         cmd, cwd=REPO, env=_env(), capture_output=True, text=True, timeout=timeout,
         start_new_session=True,
     )  # fmt: skip
+
+
+#: Run in a user namespace with a small tmpfs at ``MNT``: fill it to leave ``ROOM`` bytes, run
+#: the command (it must fail with a full disk), free the space, ``--resume``, then run it
+#: again uninterrupted into another folder; prints what happened, line by line.
+FULL_DISK_SCRIPT = r"""
+import contextlib, importlib, io, json, os, sys
+from pathlib import Path
+
+entry, mnt, room = sys.argv[1], Path(sys.argv[2]), int(sys.argv[3])
+args = json.loads(sys.argv[4])  # with {OUT} for the output
+mod, fn = entry.split(":")
+main = getattr(importlib.import_module(mod), fn)
+run = lambda out, *extra: main([a.replace("{OUT}", str(mnt / out)) for a in args] + list(extra))
+st = os.statvfs(mnt)
+with open(mnt / "filler", "wb") as f:
+    f.write(b"x" * (st.f_bavail * st.f_frsize - room))
+err = io.StringIO()
+with contextlib.redirect_stderr(err):
+    rc = run("run")
+print("FIRST", rc, (err.getvalue().strip().splitlines() or [""])[-1])
+print("LEFT", sorted(p.name for p in mnt.rglob("*") if p.is_file() and p.name != "filler"))
+(mnt / "filler").unlink()
+print("RESUMED", run("run", "--resume"))
+print("REFERENCE", run("ref"))
+"""
+
+
+def run_full_disk(
+    entry: str, args: list[str], size_mb: int, room: int, mnt: Path, check: str
+) -> str:
+    """Run :data:`FULL_DISK_SCRIPT` on a ``size_mb`` tmpfs at ``mnt`` (``args`` with
+    ``{OUT}``); then ``check`` (Python, with ``mnt``) is run in the same namespace, so that
+    it can compare ``mnt/run`` with ``mnt/ref``. Returns stdout; skips where a user
+    namespace cannot mount a tmpfs."""
+    import json
+    import shutil
+
+    import pytest
+
+    if shutil.which("unshare") is None:
+        pytest.skip("no unshare")
+    mnt.mkdir(parents=True, exist_ok=True)
+    probe = subprocess.run(
+        ["unshare", "-rm", "sh", "-c", f"mount -t tmpfs -o size=1m tmpfs {mnt}"],
+        capture_output=True,
+    )
+    if probe.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs in a user namespace: {probe.stderr.decode().strip()}")
+    script, checker = mnt.parent / "full_disk.py", mnt.parent / "check.py"
+    script.write_text(FULL_DISK_SCRIPT)
+    checker.write_text(check)
+    py = f"PYTHONPATH={REPO} {sys.executable}"
+    cmd = (
+        f"mount -t tmpfs -o size={size_mb}m tmpfs {mnt} && "
+        f"{py} {script} {entry} {mnt} {room} '{json.dumps(args)}' && {py} {checker} {mnt}"
+    )
+    res = subprocess.run(
+        ["unshare", "-rm", "sh", "-c", cmd], capture_output=True, text=True, timeout=600
+    )
+    assert res.returncode == 0, res.stdout + res.stderr[-3000:]
+    return res.stdout
