@@ -14,7 +14,10 @@ the epoch, calibration and thresholds are chosen on validation; ``setting_select
 the training setting of the flags was chosen, :mod:`vsg_sim.learning.selection`; the data set's
 ``data_index_sha256`` and ``data_seed``). ``--futures K`` (synthetic data only)
 trains on K outcomes of every training reference -> rescan pair: the written one and K - 1
-drawn from the generator's change process (:mod:`vsg_sim.learning.sampled_outcomes`). Expected errors
+drawn from the generator's change process (:mod:`vsg_sim.learning.sampled_outcomes`). After every
+epoch the run's state is saved in ``<out>.progress.pt``: ``--resume`` continues a killed run
+from its last epoch to the checkpoint an uninterrupted run writes
+(:mod:`vsg_sim.learning.training_progress`), ``--restart`` discards it. Expected errors
 print one line and exit with status 2 (``VSG_SIM_DEBUG=1`` shows the traceback).
 """
 
