@@ -111,3 +111,51 @@ def test_full_disk_is_an_error_naming_the_file_then_resume(
     assert "No space left" in first, first
     assert "LEFT ['train.progress.pkl']" in out, out
     assert "RESUMED 0" in out and "REFERENCE 0" in out and "SAME" in out, out
+
+
+def _seeds_args(root: Path, out: Path, *extra: str) -> list[str]:
+    return ["seeds", "--seeds", "1,2", "--timesteps", "256", "--n-envs", "1", "--dataset",
+            str(root), "--train-split", "train", "--evaluations", "1,3,30000", "--planners",
+            "coverage", "--out", str(out), "--checkpoint-every", "128", "--no-progress",
+            *extra]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "point",
+    (KillPoint(SAVE, 1, "after"), KillPoint(SAVE, 2, "after")),  # in seed 1; in seed 2
+    ids=("in-seed-1", "in-seed-2"),
+)
+def test_rl_seeds_continue_a_seed_killed_mid_training(
+    point: KillPoint, synthetic_root: Path, tmp_path: Path
+) -> None:
+    """``rl seeds``: a seed killed mid-training continues from its checkpoint on --resume;
+    the seeds' policies and the summary are the uninterrupted run's."""
+    ref, out = tmp_path / "ref", tmp_path / "run"
+    assert run_cli(ENTRY, _seeds_args(synthetic_root, ref)).returncode == 0
+    run_killed(ENTRY, _seeds_args(synthetic_root, out), point)
+    killed_in = out / f"seed{point.nth}"
+    assert (killed_in / "train.progress.pkl").exists()
+    res = run_cli(ENTRY, _seeds_args(synthetic_root, out, "--resume"))
+    assert res.returncode == 0, res.stderr
+    for seed in (1, 2):
+        _same_policy(out / f"seed{seed}", ref / f"seed{seed}")
+    summary = lambda p: json.loads((p / "seeds.json").read_text())["summary"]  # noqa: E731
+    assert summary(out) == summary(ref)
+    assert not (killed_in / "train.progress.pkl").exists()
+
+
+def test_auto_resume_continues_only_the_same_options(tmp_path: Path) -> None:
+    """``resume="auto"`` (a journalled task run again): the saved state if its options are
+    these, else the file is discarded and training starts afresh."""
+    import pickle
+
+    from vsg_sim.rl.train_progress import PROGRESS_KIND, PPOProgress
+
+    saved = PPOProgress(tmp_path, {"seed": 1})
+    header = {"config_hash": saved.config_hash, "config": saved.options}
+    blob = {"kind": PROGRESS_KIND, "header": header, "timesteps": 128}
+    saved.path.write_bytes(pickle.dumps(blob))
+    state = PPOProgress(tmp_path, {"seed": 1}, resume="auto").start()
+    assert state is not None and state["timesteps"] == 128
+    assert PPOProgress(tmp_path, {"seed": 2}, resume="auto").start() is None
+    assert not saved.path.exists()

@@ -162,6 +162,14 @@ def _add_seeds_parser(sub: argparse._SubParsersAction) -> None:
     se.add_argument("--eval-split", default=d.eval_split, help="split of the evaluation episodes")
     se.add_argument("--dataset", default=d.ppo.dataset, help="a 3RScan-format folder")
     se.add_argument("--out", type=Path, default=Path(d.out), help="output folder")
+    se.add_argument(
+        "--checkpoint-every",
+        type=int,
+        default=CHECKPOINT_EVERY,
+        metavar="STEPS",
+        help="save each seed's training every STEPS env steps, so that --resume continues a "
+        f"seed killed mid-training ({CHECKPOINT_EVERY}; 0: never)",
+    )
     se.add_argument("--resume", action="store_true", help="continue the run journalled in --out")
     se.add_argument("--restart", action="store_true", help="discard an interrupted run in --out")
     se.add_argument("--no-progress", action="store_true")
@@ -210,6 +218,7 @@ def _seeds(args: argparse.Namespace) -> int:
         resume=args.resume,
         restart=args.restart,
         progress=not args.no_progress,
+        checkpoint_every=args.checkpoint_every or None,
     )
     print(format_seeds(doc))
     print(f"\nwritten to {config.out}/seeds.json and seeds.md")

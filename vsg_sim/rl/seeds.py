@@ -61,10 +61,20 @@ class SeedsConfig:
             raise ValueError("SeedsConfig.planners are what ppo is compared with; leave ppo out")
 
 
-def train_and_evaluate(config: SeedsConfig, seed: int) -> dict[str, Any]:
-    """One seed: train its policy, evaluate it in every setting; JSON-ready."""
+def train_and_evaluate(
+    config: SeedsConfig, seed: int, checkpoint_every: int | None = None
+) -> dict[str, Any]:
+    """One seed: train its policy, evaluate it in every setting; JSON-ready. With
+    ``checkpoint_every`` the training is saved in ``out/seedS/`` as it goes, and a seed run
+    again (a resumed run) continues the saved training if it has these options."""
     folder = Path(config.out) / f"seed{seed}"
-    trained = train_ppo(replace(config.ppo, seed=seed), folder, progress=False)
+    trained = train_ppo(
+        replace(config.ppo, seed=seed),
+        folder,
+        progress=False,
+        checkpoint_every=checkpoint_every,
+        resume="auto",
+    )
     evaluations = []
     for n, episodes, first in config.evaluations:
         ev = EvalConfig(
@@ -150,8 +160,12 @@ def config_to_json(config: SeedsConfig) -> dict[str, Any]:
     return d
 
 
-def _setup(config: SeedsConfig) -> SeedsConfig:
-    return config
+def _setup(spec: tuple[SeedsConfig, int | None]) -> tuple[SeedsConfig, int | None]:
+    return spec
+
+
+def _seed_task(spec: tuple[SeedsConfig, int | None], seed: int) -> dict[str, Any]:
+    return train_and_evaluate(spec[0], seed, spec[1])
 
 
 def run_seeds(
@@ -160,9 +174,12 @@ def run_seeds(
     resume: bool = False,
     restart: bool = False,
     progress: bool = True,
+    checkpoint_every: int | None = None,
 ) -> dict[str, Any]:
     """Train and evaluate every seed (a journalled task each, in ``workers`` processes), write
-    ``seeds.json`` and ``seeds.md`` into ``config.out`` as one set; returns the document."""
+    ``seeds.json`` and ``seeds.md`` into ``config.out`` as one set; returns the document.
+    ``checkpoint_every`` env steps each seed's training is saved, so that a resumed run
+    continues a seed killed mid-training instead of training it again."""
     from vsg_sim.data.fileio import atomic_write_json, atomic_write_text, check_writable_dir
     from vsg_sim.runtime import (
         LocalExecutor,
@@ -187,7 +204,7 @@ def run_seeds(
     with SignalGuard() as guard, RunFolder(out, "rl-seeds", ("seeds.json", "seeds.md")) as folder:
         run = run_journalled(
             folder,
-            work=Work(config, _setup, train_and_evaluate),
+            work=Work((config, checkpoint_every), _setup, _seed_task),
             plan=lambda: list(config.seeds),
             codec=codec,
             config_hash=config_hash,

@@ -27,7 +27,7 @@ import random
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -60,14 +60,16 @@ class PPOProgress:
         out: the run's output folder.
         options: every option that changes the policy.
         every: env steps between checkpoints (at the next rollout boundary); ``None``: never.
-        resume: continue the run saved in ``out`` (its options must be the same).
+        resume: continue the run saved in ``out`` (its options must be the same); ``"auto"``:
+            continue it if its options are the same, else discard it (a journalled task that
+            is run again, ``rl seeds``: the journal has already checked the options).
         restart: discard an interrupted run in ``out`` instead of refusing to start.
     """
 
     out: Path
     options: Mapping[str, Any]
     every: int | None = None
-    resume: bool = False
+    resume: bool | Literal["auto"] = False
     restart: bool = False
 
     def __post_init__(self) -> None:
@@ -89,6 +91,19 @@ class PPOProgress:
         for stray in self.path.parent.glob(f".{self.path.name}.*.tmp"):  # a write cut by a kill
             stray.unlink(missing_ok=True)
         exists = self.path.exists()
+        if self.resume == "auto":
+            if exists:
+                try:
+                    state = self._read()
+                    check_same_run(
+                        JournalState(self.path, state["header"]), self.config_hash, self.options
+                    )
+                except JournalError:
+                    self.path.unlink(missing_ok=True)
+                    return None
+                self.saved_at = int(state["timesteps"])
+                return state
+            return None
         if self.resume:
             if not exists:
                 raise JournalError(

@@ -190,14 +190,15 @@ def train_ppo(
     progress: bool = True,
     *,
     checkpoint_every: int | None = None,
-    resume: bool = False,
+    resume: bool | Literal["auto"] = False,
     restart: bool = False,
 ) -> TrainResult:
     """Train MaskablePPO with the object-set policy; write the policy files into ``out``.
 
     ``checkpoint_every`` env steps (at the next rollout boundary) the run's whole state is
     saved in ``out``; ``resume`` continues from it, giving the uninterrupted run's policy
-    (:mod:`vsg_sim.rl.train_progress`); ``restart`` discards it.
+    (:mod:`vsg_sim.rl.train_progress`; ``"auto"``: only if its options are these);
+    ``restart`` discards it.
     """
     sb3c = require_sb3()
     import torch
