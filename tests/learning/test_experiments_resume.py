@@ -1,8 +1,10 @@
-"""``python -m vsg_sim.experiments --resume``: Table I killed with SIGKILL at any point (no run
-finished, one run, the commit point), the resumed run's tables equal an uninterrupted run's
-(timings aside); other options are refused naming them.
+"""``python -m vsg_sim.experiments --resume``: Table I and the context study (the robustness
+table) killed with SIGKILL at any point (no run finished, one run, the commit point), the
+resumed run's tables equal an uninterrupted run's (timings and the command aside); other
+options are refused naming them.
 
-Real subprocesses on the 12-scene set: one seed, one epoch, two models (2 journalled runs)."""
+Real subprocesses on the 12-scene set: one seed, one epoch, two models or two context
+strengths (2 journalled runs each)."""
 
 from __future__ import annotations
 
@@ -72,3 +74,49 @@ def test_resume_with_other_options_is_refused(synthetic_root: Path, tmp_path: Pa
     res = run_cli(ENTRY, _args(synthetic_root, out, "--resume", "--epochs", "2"))
     assert res.returncode == 2, res.stderr
     assert "differs in: tasks[*].config.epochs (1 -> 2)" in res.stderr, res.stderr
+
+
+# --- the context study (the robustness table): the same 3 points ---------------------------
+CONTEXT_JOB = "study-context"
+
+
+def _context_args(root: Path, out: Path, *extra: str) -> list[str]:
+    return ["--data", str(root), "--out", str(out), "--seeds", "0", "--epochs", "1",
+            "--patience", "1", "--draws", "100", "--bootstrap", "20", "--futures", "2",
+            "--table", "context", "--models", "class_prior", "--strengths", "0,1",
+            "--no-progress", "--quiet", *extra]  # fmt: skip
+
+
+def _context_outputs(out: Path) -> tuple[Any, str]:
+    """The table; in the markdown the command (its --out and --resume) is the runs' own."""
+    own = lambda text: text.replace(str(out), "OUT").replace(" --resume", "")  # noqa: E731
+    doc = _strip(json.loads((out / "context.json").read_text()))
+    doc["markdown"] = own(doc["markdown"])
+    return doc, own((out / "context.md").read_text())
+
+
+@pytest.fixture(scope="module")
+def context_reference(
+    synthetic_root: Path, tmp_path_factory: pytest.TempPathFactory
+) -> tuple[Path, dict[str, str]]:
+    base = tmp_path_factory.mktemp("ctx-ref")
+    env = {"VSG_SIM_CACHE": str(base / "cache")}  # the study's generated sets
+    res = run_cli(ENTRY, _context_args(synthetic_root, base / "run"), env=env)
+    assert res.returncode == 0, res.stderr
+    return base / "run", env
+
+
+@pytest.mark.parametrize("point", JOURNAL_POINTS, ids=str)
+def test_context_study_killed_then_resumed_gives_the_same_table(
+    point: KillPoint, context_reference: tuple[Path, dict[str, str]], synthetic_root: Path,
+    tmp_path: Path,
+) -> None:  # fmt: skip
+    reference, env = context_reference
+    out = tmp_path / "run"
+    run_killed(ENTRY, _context_args(synthetic_root, out), point, env=env)
+    assert not (out / "context.json").exists()
+    res = run_cli(ENTRY, _context_args(synthetic_root, out, "--resume"), env=env)
+    assert res.returncode == 0, res.stderr
+    assert _context_outputs(out) == _context_outputs(reference)
+    verify_outputs(out, CONTEXT_JOB)
+    assert not (out / run_dir_name(CONTEXT_JOB)).exists()

@@ -70,33 +70,40 @@ JOURNAL_POINTS = (
 )
 
 
-def _env() -> dict[str, str]:
+def _env(extra: dict[str, str] | None = None) -> dict[str, str]:
     return {
         **os.environ,
         "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]),
+        **(extra or {}),
     }
 
 
 def run_killed(
-    entry: str, args: list[str], point: KillPoint, timeout: float = 120
+    entry: str,
+    args: list[str],
+    point: KillPoint,
+    timeout: float = 120,
+    env: dict[str, str] | None = None,
 ) -> subprocess.CompletedProcess[str]:
-    """Run ``entry`` (``module:main``) with ``args`` until ``point`` kills it; asserts that it
-    died of SIGKILL (not that it finished before the point)."""
+    """Run ``entry`` (``module:main``) with ``args`` (and ``env`` added to the environment)
+    until ``point`` kills it; asserts that it died of SIGKILL (not that it finished before)."""
     cmd = [sys.executable, "-c", _SCRIPT, point.target, str(point.nth), point.when, entry, *args]
     res = subprocess.run(
-        cmd, cwd=REPO, env=_env(), capture_output=True, text=True, timeout=timeout,
+        cmd, cwd=REPO, env=_env(env), capture_output=True, text=True, timeout=timeout,
         start_new_session=True,
     )  # fmt: skip
     assert res.returncode == -signal.SIGKILL, (point, res.returncode, res.stderr[-2000:])
     return res
 
 
-def run_cli(entry: str, args: list[str], timeout: float = 120) -> subprocess.CompletedProcess[str]:
-    """Run ``entry`` with ``args`` in a subprocess, uninterrupted (the ``-c`` wrapper with a
-    point never reached, so both runs share one interpreter set-up)."""
+def run_cli(
+    entry: str, args: list[str], timeout: float = 120, env: dict[str, str] | None = None
+) -> subprocess.CompletedProcess[str]:
+    """Run ``entry`` with ``args`` in a subprocess, uninterrupted (the ``-c`` wrapper with no
+    kill point, so both runs share one interpreter set-up)."""
     cmd = [sys.executable, "-c", _SCRIPT, "-", "0", "after", entry, *args]
     return subprocess.run(
-        cmd, cwd=REPO, env=_env(), capture_output=True, text=True, timeout=timeout,
+        cmd, cwd=REPO, env=_env(env), capture_output=True, text=True, timeout=timeout,
         start_new_session=True,
     )  # fmt: skip
 
