@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import io
 import json
+import signal
 from pathlib import Path
 
 import pytest
@@ -116,3 +117,20 @@ def test_full_disk_is_an_error_naming_the_file_then_resume(
     assert "No space left" in first, first
     assert "LEFT ['model.pt.progress.pt']" in out, out
     assert "RESUMED 0" in out and "REFERENCE 0" in out and "SAME" in out, out
+
+
+@pytest.mark.parametrize("signum", (signal.SIGTERM, signal.SIGINT), ids=("SIGTERM", "SIGINT"))
+def test_a_signal_stops_cleanly_and_resume_gives_the_same_checkpoint(
+    signum: int, reference: Path, synthetic_root: Path, tmp_path: Path
+) -> None:
+    """SIGTERM / SIGINT after the first epoch: exit 143 / 130 with one line saying what is
+    kept and how to continue, no traceback; --resume gives the uninterrupted checkpoint."""
+    out = tmp_path / "model.pt"
+    res = run_killed(ENTRY, _args(synthetic_root, out), KillPoint(PROGRESS, 1, "after", signum))
+    assert res.returncode == 128 + signum, res.stderr
+    assert f"interrupted by {signal.Signals(signum).name}: the run after its last finished " \
+        "epoch is kept in" in res.stderr and "--resume to continue" in res.stderr  # fmt: skip
+    assert "Traceback" not in res.stderr and not out.exists()
+    res = run_cli(ENTRY, _args(synthetic_root, out, "--resume"))
+    assert res.returncode == 0, res.stderr
+    _same_checkpoint(out, reference)

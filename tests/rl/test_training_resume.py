@@ -7,6 +7,7 @@ Real subprocesses, 256 steps on the 12-scene set, a rollout of 32 steps, a check
 from __future__ import annotations
 
 import json
+import signal
 import zipfile
 from pathlib import Path
 
@@ -159,3 +160,19 @@ def test_auto_resume_continues_only_the_same_options(tmp_path: Path) -> None:
     assert state is not None and state["timesteps"] == 128
     assert PPOProgress(tmp_path, {"seed": 2}, resume="auto").start() is None
     assert not saved.path.exists()
+
+
+def test_sigint_stops_cleanly_and_resume_gives_the_same_policy(
+    reference: Path, synthetic_root: Path, tmp_path: Path
+) -> None:
+    """Ctrl-C after the first checkpoint: exit 130 with one line saying what is kept, no
+    traceback; --resume gives the uninterrupted run's policy."""
+    out = tmp_path / "ppo"
+    point = KillPoint(SAVE, 1, "after", signal.SIGINT)
+    res = run_killed(ENTRY, _args(synthetic_root, out), point)
+    assert res.returncode == 130, res.stderr
+    assert "interrupted by SIGINT: the run at its last checkpoint is kept in" in res.stderr
+    assert "Traceback" not in res.stderr and not (out / "policy.pt").exists()
+    res = run_cli(ENTRY, _args(synthetic_root, out, "--resume"))
+    assert res.returncode == 0, res.stderr
+    _same_policy(out, reference)

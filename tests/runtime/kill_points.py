@@ -23,6 +23,8 @@ REPO = Path(__file__).resolve().parents[2]
 _SCRIPT = r"""
 import importlib, os, signal, sys
 target, nth, when, entry = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4]
+when, _, signum = when.partition(":")
+signum = int(signum or signal.SIGKILL)
 if target != "-":
     mod_name, qual = target.split(":")
     owner = importlib.import_module(mod_name)
@@ -35,10 +37,10 @@ if target != "-":
     def wrapped(*args, **kwargs):
         calls[0] += 1
         if calls[0] == nth and when == "before":
-            os.kill(os.getpid(), signal.SIGKILL)
+            os.kill(os.getpid(), signum)
         result = original(*args, **kwargs)
         if calls[0] == nth and when == "after":
-            os.kill(os.getpid(), signal.SIGKILL)
+            os.kill(os.getpid(), signum)
         return result
 
     setattr(owner, name, wrapped)
@@ -54,6 +56,7 @@ class KillPoint:
     target: str
     nth: int
     when: str = "after"
+    signum: int = signal.SIGKILL  #: SIGTERM / SIGINT: the run's clean stop instead
 
     def __str__(self) -> str:
         module, name = self.target.split(":")
@@ -86,13 +89,16 @@ def run_killed(
     env: dict[str, str] | None = None,
 ) -> subprocess.CompletedProcess[str]:
     """Run ``entry`` (``module:main``) with ``args`` (and ``env`` added to the environment)
-    until ``point`` kills it; asserts that it died of SIGKILL (not that it finished before)."""
-    cmd = [sys.executable, "-c", _SCRIPT, point.target, str(point.nth), point.when, entry, *args]
+    until ``point`` kills it; asserts that it died of SIGKILL (not that it finished before).
+    With another ``point.signum`` the run handles the signal: its exit status is returned."""
+    when = f"{point.when}:{point.signum}"
+    cmd = [sys.executable, "-c", _SCRIPT, point.target, str(point.nth), when, entry, *args]
     res = subprocess.run(
         cmd, cwd=REPO, env=_env(env), capture_output=True, text=True, timeout=timeout,
         start_new_session=True,
     )  # fmt: skip
-    assert res.returncode == -signal.SIGKILL, (point, res.returncode, res.stderr[-2000:])
+    if point.signum == signal.SIGKILL:
+        assert res.returncode == -signal.SIGKILL, (point, res.returncode, res.stderr[-2000:])
     return res
 
 

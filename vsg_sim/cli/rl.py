@@ -260,17 +260,31 @@ def eval_config_from_args(args: argparse.Namespace) -> EvalConfig:
 
 
 def _train(args: argparse.Namespace) -> int:
+    from vsg_sim.rl.train_progress import PROGRESS_FILE
     from vsg_sim.rl.training import train_ppo
+    from vsg_sim.runtime import RunInterrupted, SignalGuard
 
     config = ppo_config_from_args(args)
-    result = train_ppo(
-        config,
-        args.out,
-        progress=not args.no_progress,
-        checkpoint_every=args.checkpoint_every or None,
-        resume=args.resume,
-        restart=args.restart,
-    )
+    try:
+        with SignalGuard():
+            result = train_ppo(
+                config,
+                args.out,
+                progress=not args.no_progress,
+                checkpoint_every=args.checkpoint_every or None,
+                resume=args.resume,
+                restart=args.restart,
+            )
+    except RunInterrupted as exc:
+        progress = args.out / PROGRESS_FILE
+        exc.detail = (
+            f"the run at its last checkpoint is kept in {progress}; run the same command "
+            "with --resume to continue"
+            if progress.exists()
+            else "no checkpoint had been written; nothing is kept"
+        )
+        print(f"\n{exc}", file=sys.stderr)
+        return exc.exit_code
     print(
         f"trained {result.timesteps} steps ({result.episodes} episodes) in {result.wall_s:.0f} s; "
         f"mean distance of the last 100 episodes {result.mean_distance_last_100:.2f} m\n"

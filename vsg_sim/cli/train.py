@@ -374,13 +374,34 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_guarded(args: argparse.Namespace) -> int:
+    """:func:`run` with SIGINT / SIGTERM as a clean stop: exit 130 / 143 with a line saying
+    what is kept (the state after the last finished epoch) and how to continue."""
+    from vsg_sim.learning.training_progress import progress_path
+    from vsg_sim.runtime import RunInterrupted, SignalGuard
+
+    try:
+        with SignalGuard():
+            return run(args)
+    except RunInterrupted as exc:
+        progress = progress_path(args.out)
+        exc.detail = (
+            f"the run after its last finished epoch is kept in {progress}; run the same "
+            "command with --resume to continue"
+            if progress.exists()
+            else "no epoch had finished; nothing is kept"
+        )
+        print(f"\n{exc}", file=sys.stderr)
+        return exc.exit_code
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
     args.argv = argv
     if args.out is None:  # the default path, known before any work so that it can be held
         args.out = Path("runs") / f"{args.model}-s{args.seed}.pt"
-    return run_command(run, args, out="out", kind="file")
+    return run_command(run_guarded, args, out="out", kind="file")
 
 
 if __name__ == "__main__":
