@@ -19,7 +19,9 @@ The paper says VSG-Planner is "66% faster on average" without a formula. ``walk.
 the readings of "faster" at the paper row, each with its interval: the mean of the per-trial
 ratios D_cov / D_vsg, the ratio of the sums, the mean of 1 - D_vsg / D_cov and 1 - sum D_vsg /
 sum D_cov, and the median ratio (trials where both found n). ``--data``, ``--max-pairs`` and
-``--n`` make smoke runs (e.g. ``--rows default --max-pairs 1 --n 1``).
+``--n`` make smoke runs (e.g. ``--rows default --max-pairs 1 --n 1``). Every row is a
+journalled benchmark run in ``--out/<row>/``: ``--resume`` continues a killed walk (finished
+rows read back, the interrupted one continued) to the same tables.
 """
 
 from __future__ import annotations
@@ -38,7 +40,8 @@ import numpy as np
 
 from vsg_sim.benchmark import BenchmarkConfig, run_benchmark
 from vsg_sim.benchmark.protocol import PROTOCOLS, ChangeKind, Protocol
-from vsg_sim.data.fileio import atomic_write_json, atomic_write_text
+from vsg_sim.data.fileio import OutputError, atomic_write_json, atomic_write_text
+from vsg_sim.runtime import JournalError
 
 PLANNERS = ("coverage", "vsg", "vsg_true_prob", "oracle")
 BASE = PROTOCOLS["default"]
@@ -86,13 +89,23 @@ def _one_future_checkpoint(args: argparse.Namespace) -> Path:
     path = args.out / "deltavsg_one_future.pt"
     if not path.exists():
         from vsg_sim.cli.train import main as train_main
+        from vsg_sim.learning.training_progress import progress_path
 
         train = ["--seed", "0", "--out", str(path), "--no-progress", "--quiet"]
+        if args.resume and progress_path(path).exists():
+            train.append("--resume")
         if args.data is not None:
             train = ["--data", str(args.data), *train]
         if train_main(train) != 0:
             raise SystemExit(f"error: training the one-future model into {path} failed")
     return path
+
+
+def _has_run(out: Path) -> bool:
+    """Whether ``out`` holds a benchmark run to resume (interrupted or finished)."""
+    from vsg_sim.runtime.run_folder import JOURNAL, read_manifest, run_dir_name
+
+    return (out / run_dir_name("benchmark") / JOURNAL).exists() or read_manifest(out) is not None
 
 
 def faster_readings(results: dict[str, Any], seed: int) -> list[dict[str, Any]]:
@@ -158,6 +171,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         help=f"the paper-trained model of the last walk row (default: `{ONE_FUTURE_COMMAND}` "
         "into --out)",
     )
+    ap.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue a killed walk: finished rows are read back from their journals, an "
+        "interrupted row (or the one-future model's training) continues where it stopped",
+    )
     args = ap.parse_args(argv)
     n_values = (
         BenchmarkConfig.n_values if args.n is None else tuple(int(x) for x in args.n.split(","))
@@ -188,7 +207,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             n_values=n_values,
         )
         t0 = time.perf_counter()
-        doc = run_benchmark(config)
+        try:
+            doc = run_benchmark(config, resume=args.resume and _has_run(out))
+        except (JournalError, OutputError) as exc:  # a row interrupted, a full disk: one line
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
         wall = time.perf_counter() - t0
         vs = doc["summary"]["vs_coverage"]
         vsg, true = vs["vsg"], vs["vsg_true_prob"]
