@@ -14,6 +14,9 @@ references. Each generated set (``--scenes`` references, ``--visits`` chained vi
 seed) is measured the same way; ``default`` is the shipped habit spread and tidy factor,
 ``none`` turns both off (habit 0, tidy 1: chained visits without memory of a home).
 Prints one JSON object (``--out`` also writes it); a smoke run: ``--scenes 8 --seeds 0``.
+With ``--out FILE`` every (setting, data seed) is journalled beside it as it finishes
+(``.persistence-run/`` in FILE's folder): ``--resume`` continues a killed run to the same
+figures, ``--restart`` discards it.
 """
 
 from __future__ import annotations
@@ -23,12 +26,12 @@ import json
 import sys
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from vsg_sim.data.fileio import atomic_write_json
 from vsg_sim.data.formats import DatasetWarning
 from vsg_sim.data.persistence import dataset_triples, metadata_triples, persistence
 from vsg_sim.data.reader import read_scenes_index
@@ -61,6 +64,71 @@ def real_statistic(root: Path, resamples: int) -> dict[str, object]:
     return persistence(triples, np.random.default_rng(0), resamples).to_json()
 
 
+#: The job's name in the folder of ``--out`` (``.persistence-run/`` while a run is live).
+JOB = "persistence"
+
+
+def _setup(spec: tuple[int, int, int]) -> tuple[int, int, int]:
+    return spec
+
+
+def _measure(spec: tuple[int, int, int], task: list[Any]) -> dict[str, Any]:
+    """One (setting, data seed): generate the set, measure the statistic; JSON-ready."""
+    scenes, visits, resamples = spec
+    name, seed = str(task[0]), int(task[1])
+    habit, tidy = SETTINGS[name]
+    config = SynthConfig(
+        num_scenes=scenes, seed=seed, visits=visits, habit_spread=habit, tidy_factor=tidy
+    )
+    t0 = time.perf_counter()
+    dataset, _ = generate(config)
+    seconds = time.perf_counter() - t0
+    stat = persistence(dataset_triples(dataset), np.random.default_rng(0), resamples)
+    row = json.loads(json.dumps({**stat.to_json(), "generate_s": round(seconds, 1)}))
+    print(f"{name} seed {seed}: {row}", file=sys.stderr)
+    return row
+
+
+def _journalled(
+    args: argparse.Namespace, tasks: list[list[Any]], spec: tuple[int, int, int],
+    document: Callable[[dict[str, Any]], dict[str, Any]],
+) -> dict[str, Any]:  # fmt: skip
+    """Every (setting, seed) journalled beside ``--out`` as it finishes (``--resume``
+    continues it, ``--restart`` discards it), then ``document(rows)`` committed as the set."""
+    from vsg_sim.data.fileio import atomic_write_json
+    from vsg_sim.runtime import (
+        RunFolder,
+        SignalGuard,
+        TaskCodec,
+        Work,
+        fingerprint,
+        make_executor,
+        run_journalled,
+    )
+
+    options = {"tasks": tasks, "scenes": spec[0], "visits": spec[1], "resamples": spec[2],
+               "real_root": None if args.real_root is None else str(args.real_root)}  # fmt: skip
+    config_hash, options = fingerprint(options)
+    codec: TaskCodec[list[Any], Any] = TaskCodec(
+        key=lambda t: f"{t[0]}-{int(t[1])}", task_to_json=list, task_from_json=list,
+        result_to_json=lambda _t, r: r, result_from_json=lambda r: r,
+    )  # fmt: skip
+    folder_path = args.out.parent
+    folder_path.mkdir(parents=True, exist_ok=True)
+    with SignalGuard() as guard, RunFolder(folder_path, JOB, (args.out.name,)) as folder:
+        run = run_journalled(
+            folder, work=Work(spec, _setup, _measure), plan=lambda: tasks, codec=codec,
+            config_hash=config_hash, options=options, executor=make_executor(None, 1),
+            guard=guard, resume=args.resume, restart=args.restart, progress=False,
+            unit="setting",
+        )  # fmt: skip
+        doc = document({codec.key(t): run.results[codec.key(t)] for t in run.tasks})
+        atomic_write_json(folder.new_staging() / args.out.name, doc)
+        with guard.critical():
+            folder.commit(run.run_id, config_hash)
+    return doc
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--real-root", type=Path, default=None, help="public 3RScan metadata folder")
@@ -70,6 +138,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--settings", default="default,none", help=f"of {sorted(SETTINGS)}")
     ap.add_argument("--resamples", type=int, default=2000)
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--resume", action="store_true", help="continue the run journalled by --out")
+    ap.add_argument("--restart", action="store_true", help="discard an interrupted run there")
     args = ap.parse_args(argv)
     settings = [s for s in args.settings.split(",") if s]
     unknown = sorted(set(settings) - set(SETTINGS))
@@ -86,29 +156,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     }
     if args.real_root is not None:
         out["real"] = real_statistic(args.real_root, args.resamples)
-    generated: dict[str, dict[str, object]] = {}
-    for name in settings:
-        habit, tidy = SETTINGS[name]
-        rows = {}
-        for seed in seeds:
-            config = SynthConfig(
-                num_scenes=args.scenes,
-                seed=seed,
-                visits=args.visits,
-                habit_spread=habit,
-                tidy_factor=tidy,
-            )
-            t0 = time.perf_counter()
-            dataset, _ = generate(config)
-            seconds = time.perf_counter() - t0
-            stat = persistence(dataset_triples(dataset), np.random.default_rng(0), args.resamples)
-            rows[str(seed)] = {**stat.to_json(), "generate_s": round(seconds, 1)}
-            print(f"{name} seed {seed}: {rows[str(seed)]}", file=sys.stderr)
-        generated[name] = {"habit_spread": habit, "tidy_factor": tidy, "seeds": rows}
-    out["generated"] = {"scenes": args.scenes, "visits": args.visits, "settings": generated}
-    if args.out is not None:
-        atomic_write_json(args.out, out)
-    sys.stdout.write(json.dumps(out, indent=1) + "\n")
+
+    def document(rows: dict[str, Any]) -> dict[str, Any]:
+        generated = {
+            name: {"habit_spread": SETTINGS[name][0], "tidy_factor": SETTINGS[name][1],
+                   "seeds": {str(seed): rows[f"{name}-{seed}"] for seed in seeds}}
+            for name in settings
+        }  # fmt: skip
+        return {**out, "generated": {"scenes": args.scenes, "visits": args.visits,
+                                     "settings": generated}}  # fmt: skip
+
+    tasks = [[name, seed] for name in settings for seed in seeds]
+    spec = (args.scenes, args.visits, args.resamples)
+    if args.out is None:
+        doc = document({f"{n}-{s}": _measure(spec, [n, s]) for n, s in tasks})
+    else:
+        from vsg_sim.data.fileio import OutputError
+        from vsg_sim.runtime import JournalError
+
+        try:
+            doc = _journalled(args, tasks, spec, document)
+        except (JournalError, OutputError) as exc:  # other options, a full disk: one line
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+    sys.stdout.write(json.dumps(doc, indent=1) + "\n")
     return 0
 
 
