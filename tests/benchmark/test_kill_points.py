@@ -12,7 +12,13 @@ from pathlib import Path
 import pytest
 
 from tests.benchmark.run_helpers import figures, small_args
-from tests.runtime.kill_points import JOURNAL_POINTS, KillPoint, run_cli, run_killed
+from tests.runtime.kill_points import (
+    JOURNAL_POINTS,
+    KillPoint,
+    first_by_default,
+    run_cli,
+    run_killed,
+)
 from vsg_sim.runtime.run_folder import MANIFEST, run_dir_name, verify_outputs
 
 ENTRY = "vsg_sim.cli.benchmark:main"
@@ -30,7 +36,7 @@ def reference(synthetic_root: Path, tmp_path_factory: pytest.TempPathFactory) ->
     return json.loads((out / "results.json").read_text())
 
 
-@pytest.mark.parametrize("point", JOURNAL_POINTS, ids=str)
+@pytest.mark.parametrize("point", first_by_default(JOURNAL_POINTS), ids=str)
 def test_kill_9_then_resume_gives_the_same_figures(
     point: KillPoint, reference: dict, synthetic_root: Path, tmp_path: Path
 ) -> None:

@@ -11,7 +11,13 @@ from pathlib import Path
 
 import pytest
 
-from tests.runtime.kill_points import JOURNAL_POINTS, KillPoint, run_cli, run_killed
+from tests.runtime.kill_points import (
+    JOURNAL_POINTS,
+    KillPoint,
+    first_by_default,
+    run_cli,
+    run_killed,
+)
 from vsg_sim.runtime.run_folder import run_dir_name, verify_outputs
 
 ENTRY = "benchmarks.persistence:main"
@@ -38,7 +44,7 @@ def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
-@pytest.mark.parametrize("point", JOURNAL_POINTS, ids=str)
+@pytest.mark.parametrize("point", first_by_default(JOURNAL_POINTS), ids=str)
 def test_kill_9_then_resume_gives_the_same_figures(
     point: KillPoint, reference: Path, tmp_path: Path
 ) -> None:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.runtime.kill_points import KillPoint, run_cli, run_killed
+from tests.runtime.kill_points import KillPoint, first_by_default, run_cli, run_killed
 
 ENTRY = "benchmarks.protocol_walk:main"
 APPEND = "vsg_sim.runtime.journal:JournalWriter.append"
@@ -42,7 +42,7 @@ def reference(synthetic_root: Path, tmp_path_factory: pytest.TempPathFactory) ->
     return out
 
 
-@pytest.mark.parametrize("point", POINTS, ids=str)
+@pytest.mark.parametrize("point", first_by_default(POINTS), ids=str)
 def test_a_killed_walk_resumes_to_the_same_tables(
     point: KillPoint, reference: Path, synthetic_root: Path, tmp_path: Path
 ) -> None:

@@ -14,7 +14,13 @@ from typing import Any
 
 import pytest
 
-from tests.runtime.kill_points import JOURNAL_POINTS, KillPoint, run_cli, run_killed
+from tests.runtime.kill_points import (
+    JOURNAL_POINTS,
+    KillPoint,
+    first_by_default,
+    run_cli,
+    run_killed,
+)
 from vsg_sim.runtime.run_folder import run_dir_name, verify_outputs
 
 ENTRY = "vsg_sim.cli.experiments:main"
@@ -54,7 +60,7 @@ def reference(synthetic_root: Path, tmp_path_factory: pytest.TempPathFactory) ->
     return out
 
 
-@pytest.mark.parametrize("point", JOURNAL_POINTS, ids=str)
+@pytest.mark.parametrize("point", first_by_default(JOURNAL_POINTS), ids=str)
 def test_kill_9_then_resume_gives_the_same_tables(
     point: KillPoint, reference: Path, synthetic_root: Path, tmp_path: Path
 ) -> None:
@@ -106,7 +112,7 @@ def context_reference(
     return base / "run", env
 
 
-@pytest.mark.parametrize("point", JOURNAL_POINTS, ids=str)
+@pytest.mark.parametrize("point", first_by_default(JOURNAL_POINTS), ids=str)
 def test_context_study_killed_then_resumed_gives_the_same_table(
     point: KillPoint, context_reference: tuple[Path, dict[str, str]], synthetic_root: Path,
     tmp_path: Path,

@@ -14,7 +14,13 @@ from pathlib import Path
 import pytest
 import torch
 
-from tests.runtime.kill_points import KillPoint, run_cli, run_full_disk, run_killed
+from tests.runtime.kill_points import (
+    KillPoint,
+    first_by_default,
+    run_cli,
+    run_full_disk,
+    run_killed,
+)
 
 ENTRY = "vsg_sim.cli.train:main"
 PROGRESS = "vsg_sim.learning.training_progress:atomic_write_bytes"
@@ -66,7 +72,7 @@ def reference(synthetic_root: Path, tmp_path_factory: pytest.TempPathFactory) ->
     return out
 
 
-@pytest.mark.parametrize("point", POINTS, ids=str)
+@pytest.mark.parametrize("point", first_by_default(POINTS), ids=str)
 def test_kill_9_then_resume_gives_the_same_checkpoint(
     point: KillPoint, reference: Path, synthetic_root: Path, tmp_path: Path
 ) -> None:

@@ -13,7 +13,13 @@ from pathlib import Path
 
 import pytest
 
-from tests.runtime.kill_points import KillPoint, run_cli, run_full_disk, run_killed
+from tests.runtime.kill_points import (
+    KillPoint,
+    first_by_default,
+    run_cli,
+    run_full_disk,
+    run_killed,
+)
 
 pytest.importorskip("sb3_contrib")
 
@@ -54,7 +60,7 @@ def reference(synthetic_root: Path, tmp_path_factory: pytest.TempPathFactory) ->
     return out
 
 
-@pytest.mark.parametrize("point", POINTS, ids=str)
+@pytest.mark.parametrize("point", first_by_default(POINTS), ids=str)
 def test_kill_9_then_resume_gives_the_same_policy(
     point: KillPoint, reference: Path, synthetic_root: Path, tmp_path: Path
 ) -> None:
@@ -78,6 +84,7 @@ def test_resume_with_other_options_is_refused(synthetic_root: Path, tmp_path: Pa
     assert res.returncode == 2 and "nothing to resume" in res.stderr
 
 
+@pytest.mark.slow  # two worker processes: ~18 s (make test-slow)
 def test_subprocess_envs_resume_to_the_same_policy(synthetic_root: Path, tmp_path: Path) -> None:
     """Two envs in spawned workers: each worker's env is restored in that worker."""
     vec = ("--n-envs", "2", "--vec", "subproc", "--n-steps", "16")
@@ -123,8 +130,10 @@ def _seeds_args(root: Path, out: Path, *extra: str) -> list[str]:
 
 @pytest.mark.parametrize(
     "point",
-    (KillPoint(SAVE, 1, "after"), KillPoint(SAVE, 2, "after")),  # in seed 1; in seed 2
-    ids=("in-seed-1", "in-seed-2"),
+    (  # in seed 1; in seed 2 (make test-slow)
+        pytest.param(KillPoint(SAVE, 1, "after"), id="in-seed-1"),
+        pytest.param(KillPoint(SAVE, 2, "after"), id="in-seed-2", marks=pytest.mark.slow),
+    ),
 )
 def test_rl_seeds_continue_a_seed_killed_mid_training(
     point: KillPoint, synthetic_root: Path, tmp_path: Path

@@ -17,6 +17,7 @@ import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -71,6 +72,15 @@ JOURNAL_POINTS = (
     KillPoint("vsg_sim.runtime.journal:JournalWriter.append", 2, "after"),
     KillPoint("vsg_sim.runtime.run_folder:roll_forward", 1, "before"),
 )
+
+
+def first_by_default(points: tuple[KillPoint, ...]) -> list[Any]:
+    """``points`` for a parametrised kill test: the first runs in ``make test``, the others
+    are marked ``slow`` (``make test-slow``), which keeps the default run under its budget
+    while every point stays tested."""
+    import pytest
+
+    return [points[0], *(pytest.param(p, marks=pytest.mark.slow, id=str(p)) for p in points[1:])]
 
 
 def _env(extra: dict[str, str] | None = None) -> dict[str, str]:
