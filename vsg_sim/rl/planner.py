@@ -105,6 +105,27 @@ def _load_policy(path: Path, stamp: tuple[tuple[str, int, int], ...]) -> Any:
     return net
 
 
+def flat_observation(
+    problem: PlanningProblem, observation: Observation, tables: Any, with_predictions: bool
+) -> np.ndarray:
+    """(N * F + 1,) float32: the env's flat observation rebuilt from the planning problem and
+    what was sensed (the rows a policy trained on the flat env reads, then changes to find)."""
+    n = problem.n_objects
+    has_state = problem.has_state if problem.has_state is not None else np.ones(n, dtype=bool)
+    rows = flat_object_features(
+        n,
+        problem.class_ids,
+        has_state,
+        observation.visited,
+        observation.changed,
+        problem.distances[observation.current_node, 1:],
+        problem.change_probs if with_predictions else None,
+        tables,
+    )
+    remaining = max(problem.n_changes - observation.n_found, 0)
+    return np.concatenate([rows.ravel(), [remaining]]).astype(np.float32)
+
+
 class PPOPlanner(Planner):
     """The trained object-set policy: picks the highest-scoring unvisited object.
 
@@ -144,21 +165,7 @@ class PPOPlanner(Planner):
         """(N,) the network's logits for every object (before masking)."""
         import torch
 
-        p = self.problem
-        n = p.n_objects
-        has_state = p.has_state if p.has_state is not None else np.ones(n, dtype=bool)
-        rows = flat_object_features(
-            n,
-            p.class_ids,
-            has_state,
-            observation.visited,
-            observation.changed,
-            p.distances[observation.current_node, 1:],
-            p.change_probs if self.needs_predictions else None,
-            self.tables,
-        )
-        remaining = max(p.n_changes - observation.n_found, 0)
-        flat = np.concatenate([rows.ravel(), [remaining]]).astype(np.float32)
+        flat = flat_observation(self.problem, observation, self.tables, self.needs_predictions)
         with torch.no_grad():
             logits, _ = self.network(torch.from_numpy(flat)[None, :])
         return np.asarray(logits[0].numpy(), dtype=np.float64)

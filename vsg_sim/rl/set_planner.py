@@ -24,12 +24,11 @@ from vsg_sim.envs.observation import (
     ClassTables,
     capped_distances,
     flat_feature_names,
-    flat_object_features,
 )
 from vsg_sim.planners.base import Observation, Planner, PlanningProblem, RealisedChanges
 from vsg_sim.planners.needs import Need
 from vsg_sim.planners.tsp import TspConfig
-from vsg_sim.rl.planner import PolicyError
+from vsg_sim.rl.planner import PolicyError, flat_observation
 
 
 def load_set_policy(path: Path | str) -> Any:
@@ -142,21 +141,7 @@ class SetPPOPlanner(Planner):
         """(N,) the network's logits for every object (before masking)."""
         import torch
 
-        p = self.problem
-        n = p.n_objects
-        has_state = p.has_state if p.has_state is not None else np.ones(n, dtype=bool)
-        rows = flat_object_features(
-            n,
-            p.class_ids,
-            has_state,
-            observation.visited,
-            observation.changed,
-            p.distances[observation.current_node, 1:],
-            p.change_probs if self.needs_predictions else None,
-            self.tables,
-        )
-        remaining = max(p.n_changes - observation.n_found, 0)
-        flat = np.concatenate([rows.ravel(), [remaining]]).astype(np.float32)
+        flat = flat_observation(self.problem, observation, self.tables, self.needs_predictions)
         assert self._pairwise is not None  # reset() first
         with torch.no_grad():
             logits, _ = self.network(
