@@ -9,6 +9,7 @@ strengths (2 journalled runs each)."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -126,3 +127,86 @@ def test_context_study_killed_then_resumed_gives_the_same_table(
     assert _context_outputs(out) == _context_outputs(reference)
     verify_outputs(out, CONTEXT_JOB)
     assert not (out / run_dir_name(CONTEXT_JOB)).exists()
+
+
+# --- the expected and futures studies: the same 3 points, every one in make test-slow --------
+#: A study's arguments past the common ones, and the files it writes.
+STUDIES = {
+    "expected": (["--models", "mlp,class_prior"], ("expected.json", "expected.md")),
+    "futures": (
+        ["--models", "class_prior", "--futures-list", "1,3"],
+        ("futures.json", "futures.md"),
+    ),
+}
+#: What a rerun changes in a study's rows besides the timings: which runs came from a journal.
+RERUN = ("peak_rss_mb", "journalled")
+
+
+def _study_args(table: str, root: Path, out: Path, *extra: str) -> list[str]:
+    return ["--data", str(root), "--out", str(out), "--seeds", "0", "--epochs", "1",
+            "--patience", "1", "--draws", "100", "--bootstrap", "20", "--futures", "2",
+            "--table", table, *STUDIES[table][0], "--no-progress", "--quiet", *extra]  # fmt: skip
+
+
+def _study_outputs(table: str, out: Path) -> tuple[Any, ...]:
+    """The JSON without timings and the markdown, both with the command and (futures) the
+    train-seconds and peak-RSS columns taken out."""
+    own = lambda text: re.sub(  # noqa: E731
+        r"\| [\d.]+ \| [\d.]+ \|$",
+        "| |",
+        text.replace(str(out), "OUT").replace(" --resume", ""),
+        flags=re.M,
+    )
+    doc = _strip(json.loads((out / f"{table}.json").read_text()))
+    for row in doc["rows"] if table == "futures" else doc["rows"].values():
+        for key in RERUN:
+            row.pop(key, None)
+    doc["markdown"] = own(doc["markdown"])
+    return doc, own((out / f"{table}.md").read_text())
+
+
+@pytest.fixture(scope="module")
+def study_references(
+    synthetic_root: Path, tmp_path_factory: pytest.TempPathFactory
+) -> dict[str, Path]:
+    base = tmp_path_factory.mktemp("study-ref")
+    for table in STUDIES:
+        res = run_cli(ENTRY, _study_args(table, synthetic_root, base / table))
+        assert res.returncode == 0, res.stderr
+    return {table: base / table for table in STUDIES}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("point", JOURNAL_POINTS, ids=str)
+@pytest.mark.parametrize("table", list(STUDIES))
+def test_study_killed_then_resumed_gives_the_same_table(
+    table: str, point: KillPoint, study_references: dict[str, Path], synthetic_root: Path,
+    tmp_path: Path,
+) -> None:  # fmt: skip
+    out, job = tmp_path / "run", f"study-{table}"
+    run_killed(ENTRY, _study_args(table, synthetic_root, out), point)
+    assert not (out / f"{table}.json").exists() and (out / run_dir_name(job)).is_dir()
+    res = run_cli(ENTRY, _study_args(table, synthetic_root, out, "--resume"))
+    assert res.returncode == 0, res.stderr
+    assert _study_outputs(table, out) == _study_outputs(table, study_references[table])
+    manifest = verify_outputs(out, job)
+    assert set(STUDIES[table][1]) <= set(manifest["files"])
+    assert not (out / run_dir_name(job)).exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("table", "extra", "differs"),
+    [
+        ("expected", ["--epochs", "2"], "tasks[*].config.epochs (1 -> 2)"),
+        ("futures", ["--futures-list", "1,2"], "tasks[*].config.futures (3 -> 2)"),
+    ],
+)
+def test_study_resume_with_other_options_is_refused(
+    table: str, extra: list[str], differs: str, synthetic_root: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "run"
+    run_killed(ENTRY, _study_args(table, synthetic_root, out), JOURNAL_POINTS[1])
+    res = run_cli(ENTRY, _study_args(table, synthetic_root, out, "--resume", *extra))
+    assert res.returncode == 2, res.stderr
+    assert f"differs in: {differs}" in res.stderr, res.stderr

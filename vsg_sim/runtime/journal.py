@@ -19,6 +19,7 @@ import json
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from itertools import zip_longest
 from pathlib import Path
 from typing import Any
 
@@ -207,9 +208,10 @@ def check_same_run(state: JournalState, config_hash: str, options: Mapping[str, 
     )
 
 
-def _leaves(obj: Any, prefix: str, out: dict[str, Any]) -> dict[str, Any]:
+def _leaves(obj: Any, prefix: str, out: dict[str, list[Any]]) -> dict[str, list[Any]]:
     """Every scalar of nested dicts / lists by its path (``tasks[*].config.epochs``: list
-    positions are one name, so a change in every task is named once)."""
+    positions are one name, so a change in every task is named once), with the values of
+    that path in order (one per task)."""
     if isinstance(obj, Mapping):
         for k, v in obj.items():
             _leaves(v, f"{prefix}.{k}" if prefix else str(k), out)
@@ -217,8 +219,13 @@ def _leaves(obj: Any, prefix: str, out: dict[str, Any]) -> dict[str, Any]:
         for v in obj:
             _leaves(v, f"{prefix}[*]", out)
     else:
-        out.setdefault(prefix, obj)  # the first task's value
+        out.setdefault(prefix, []).append(obj)
     return out
+
+
+def _first_change(a: list[Any], b: list[Any]) -> tuple[Any, Any] | None:
+    """The first (old, new) pair of one path's values that differ (``None`` past the end)."""
+    return next(((x, y) for x, y in zip_longest(a, b) if x != y), None)
 
 
 def differing_options(
@@ -233,8 +240,10 @@ def differing_options(
             continue
         if isinstance(a, Mapping | list | tuple) and isinstance(b, Mapping | list | tuple):
             la, lb = _leaves(a, key, {}), _leaves(b, key, {})
-            nested = [(n, (la.get(n), lb.get(n))) for n in sorted(set(la) | set(lb))]
-            differ += [(n, v) for n, v in nested if v[0] != v[1]] or [(key, (a, b))]
+            nested = [
+                (n, _first_change(la.get(n, []), lb.get(n, []))) for n in sorted(set(la) | set(lb))
+            ]
+            differ += [(n, v) for n, v in nested if v is not None] or [(key, (a, b))]
         else:
             differ.append((key, (a, b)))
     return sorted(differ, key=lambda d: ("[" in d[0] or "." in d[0], d[0]))
