@@ -1,10 +1,12 @@
-"""``python -m vsg_sim.experiments --resume``: Table I and the context study (the robustness
-table) killed with SIGKILL at any point (no run finished, one run, the commit point), the
-resumed run's tables equal an uninterrupted run's (timings and the command aside); other
-options are refused naming them.
+"""``python -m vsg_sim.experiments --resume``: Table I, the studies (``expected``, ``futures``,
+``context``: the robustness table) and the tables over data sets (``--data-seeds``) killed
+with SIGKILL at any point (no run finished, one run, the commit point), the resumed run's
+tables equal an uninterrupted run's (timings and the command aside); other options are
+refused naming them.
 
-Real subprocesses on the 12-scene set: one seed, one epoch, two models or two context
-strengths (2 journalled runs each)."""
+Real subprocesses on 12-scene sets: one seed, one epoch, two models or two context
+strengths or two K values or two data sets (2 to 4 journalled runs each). Table I's and the
+context study's first point run in ``make test``, everything else in ``make test-slow``."""
 
 from __future__ import annotations
 
@@ -210,3 +212,71 @@ def test_study_resume_with_other_options_is_refused(
     res = run_cli(ENTRY, _study_args(table, synthetic_root, out, "--resume", *extra))
     assert res.returncode == 2, res.stderr
     assert f"differs in: {differs}" in res.stderr, res.stderr
+
+
+# --- the tables over data sets (--data-seeds): the same 3 points, in make test-slow ---------
+REPLICATED_JOB = "experiments-replicated"
+
+
+@pytest.fixture(scope="module")
+def small_default_sets(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
+    """A private cache (the subprocesses' environment) where the default set of data seeds 0
+    and 1 is a 12-scene stand-in, generated beforehand."""
+    from vsg_sim.synth import SynthConfig, cache, write_synthetic
+
+    base = tmp_path_factory.mktemp("replicated-cache")
+    for seed in (0, 1):
+        write_synthetic(base / f"synthetic-v1-seed{seed}", SynthConfig(num_scenes=12, seed=seed))
+    return {cache.CACHE_ENV: str(base)}
+
+
+def _replicated_args(out: Path, *extra: str) -> list[str]:
+    return ["--data-seeds", "0,1", "--out", str(out), "--seeds", "0", "--epochs", "1",
+            "--patience", "1", "--tables", "1", "--models", "mlp,class_prior", "--no-progress",
+            "--quiet", *extra]  # fmt: skip
+
+
+def _replicated_outputs(out: Path) -> tuple[Any, str]:
+    own = lambda text: text.replace(str(out), "OUT").replace(" --resume", "")  # noqa: E731
+    doc = _strip(json.loads((out / "replication.json").read_text()))
+    doc.pop("runs_resumed")
+    doc["markdown"] = own(doc["markdown"])
+    return doc, own((out / "replication.md").read_text())
+
+
+@pytest.fixture(scope="module")
+def replicated_reference(
+    small_default_sets: dict[str, str], tmp_path_factory: pytest.TempPathFactory
+) -> Path:
+    out = tmp_path_factory.mktemp("replicated-ref") / "run"
+    res = run_cli(ENTRY, _replicated_args(out), env=small_default_sets)
+    assert res.returncode == 0, res.stderr
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("point", JOURNAL_POINTS, ids=str)
+def test_data_seeds_killed_then_resumed_gives_the_same_tables(
+    point: KillPoint, replicated_reference: Path, small_default_sets: dict[str, str],
+    tmp_path: Path,
+) -> None:  # fmt: skip
+    out, env = tmp_path / "run", small_default_sets
+    run_killed(ENTRY, _replicated_args(out), point, env=env)
+    assert not (out / "replication.json").exists() and (out / run_dir_name(REPLICATED_JOB)).is_dir()
+    res = run_cli(ENTRY, _replicated_args(out, "--resume"), env=env)
+    assert res.returncode == 0, res.stderr
+    assert _replicated_outputs(out) == _replicated_outputs(replicated_reference)
+    manifest = verify_outputs(out, REPLICATED_JOB)
+    assert {"replication.json", "replication.md"} <= set(manifest["files"])
+    assert not (out / run_dir_name(REPLICATED_JOB)).exists()
+
+
+@pytest.mark.slow
+def test_data_seeds_resume_with_other_options_is_refused(
+    small_default_sets: dict[str, str], tmp_path: Path
+) -> None:
+    out, env = tmp_path / "run", small_default_sets
+    run_killed(ENTRY, _replicated_args(out), JOURNAL_POINTS[1], env=env)
+    res = run_cli(ENTRY, _replicated_args(out, "--resume", "--epochs", "2"), env=env)
+    assert res.returncode == 2, res.stderr
+    assert "differs in: tasks[*].config.epochs (1 -> 2)" in res.stderr, res.stderr
