@@ -172,28 +172,65 @@ class ExpectedDistancePlanner(Planner):
         )
         return plan_path(problem, from_node, objects, cfg)
 
-    def _vsg_seed(self, from_node: int, left: NDArray[np.int64], r: int) -> list[int]:
-        p = self._p_node[left + 1]
-        ranked = left[np.argsort(-p, kind="stable")]
+    def _vsg_seed(
+        self, from_node: int, left: NDArray[np.int64], r: int, p_node: NDArray[np.float64]
+    ) -> list[int]:
+        ranked = left[np.argsort(-p_node[left + 1], kind="stable")]
         head = ranked[: r + self.extra]
         first = self._tsp(from_node, head)
         rest = ranked[r + self.extra :]
         end = first[-1] + 1 if first else from_node
         return first + self._tsp(end, rest)
 
-    def _ratio_seed(self, from_node: int, left: NDArray[np.int64]) -> list[int]:
+    def _ratio_seed(
+        self, from_node: int, left: NDArray[np.int64], p_node: NDArray[np.float64]
+    ) -> list[int]:
         dist = self.problem.distances
-        p = self._p_node
         remaining = list(left)
         out: list[int] = []
         cur = from_node
         while remaining:
             nodes = np.asarray(remaining) + 1
-            score = p[nodes] / np.maximum(dist[cur, nodes], 1e-3)
+            score = p_node[nodes] / np.maximum(dist[cur, nodes], 1e-3)
             j = int(np.argmax(score))
             out.append(remaining.pop(j))
             cur = out[-1] + 1
         return out
+
+    def _optimise(
+        self,
+        here: int,
+        left: NDArray[np.int64],
+        r: int,
+        previous: list[int],
+        p_node: NDArray[np.float64],
+    ) -> tuple[list[int], float]:
+        """The best visiting sequence of the objects ``left`` from node ``here`` for ``r``
+        changes still to find, under the (M,) node probabilities ``p_node``: the seeds of the
+        module doc, improved by local search. Returns (object indices, expected metres)."""
+        if left.size == 0:
+            return [], 0.0
+        keep = set(int(x) for x in left)
+        seeds = [
+            [t for t in previous if t in keep],
+            self._vsg_seed(here, left, r, p_node),
+            self._ratio_seed(here, left, p_node),
+        ]
+        seq_nodes = np.asarray(seeds, dtype=np.int64) + 1  # (S, L)
+        dist = self.problem.distances
+        scores = expected_distance(dist, here, seq_nodes, p_node, r)
+        best = seq_nodes[int(np.argmin(scores))]
+        best_score = float(scores.min())
+        if best.size > 1 and self.max_rounds > 0:
+            moves = _move_indices(best.size, self.horizon)
+            for _ in range(self.max_rounds):
+                cands = best[moves]
+                sc = expected_distance(dist, here, cands, p_node, r)
+                j = int(np.argmin(sc))
+                if sc[j] >= best_score - 1e-9:
+                    break
+                best, best_score = cands[j], float(sc[j])
+        return [int(x) - 1 for x in best], best_score
 
     # ------------------------------------------------------------------ Planner API
     def _reset(self, problem: PlanningProblem, realised: RealisedChanges | None) -> None:
@@ -209,27 +246,9 @@ class ExpectedDistancePlanner(Planner):
         if left.size == 0:
             return None
         r = problem.n_changes - observation.n_found
-        here = observation.current_node
-        seeds = [
-            [t for t in self._plan if not observation.visited[t]],
-            self._vsg_seed(here, left, r),
-            self._ratio_seed(here, left),
-        ]
-        seq_nodes = np.asarray(seeds, dtype=np.int64) + 1  # (S, L)
-        scores = expected_distance(problem.distances, here, seq_nodes, self._p_node, r)
-        best = seq_nodes[int(np.argmin(scores))]
-        best_score = float(scores.min())
-        if best.size > 1 and self.max_rounds > 0:
-            moves = _move_indices(best.size, self.horizon)
-            for _ in range(self.max_rounds):
-                cands = best[moves]
-                sc = expected_distance(problem.distances, here, cands, self._p_node, r)
-                j = int(np.argmin(sc))
-                if sc[j] >= best_score - 1e-9:
-                    break
-                best, best_score = cands[j], float(sc[j])
-        self.last_expected = best_score
-        self._plan = [int(x) - 1 for x in best]
+        self._plan, self.last_expected = self._optimise(
+            observation.current_node, left, r, self._plan, self._p_node
+        )
         return self._plan[0]
 
 

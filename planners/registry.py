@@ -29,6 +29,7 @@ from vsg_sim.planners.bayes_optimal import (
 )
 from vsg_sim.planners.coverage import CoveragePlanner
 from vsg_sim.planners.expected import ExpectedDistancePlanner, ExpectedDistanceTrueProbPlanner
+from vsg_sim.planners.lookahead import LookaheadPlanner
 from vsg_sim.planners.needs import CONSTRUCTOR_ARGUMENTS, PROBABILITY_NEEDS, Need
 from vsg_sim.planners.oracle import OraclePlanner
 from vsg_sim.planners.random_valid import RandomValidPlanner
@@ -59,6 +60,7 @@ PLANNERS: dict[str, type[Planner] | str] = {
             ExpectedDistanceTrueProbPlanner,
             AdaptivePlanner,
             AdaptiveActivityPlanner,
+            LookaheadPlanner,
             BayesOptimalPlanner,
             BayesOptimalTrueProbPlanner,
             BayesOptimalJointPlanner,

@@ -10,7 +10,9 @@ and says why in the CHANGELOG. Timings, paths and the run's own facts are not co
 The two pairs of every golden run come from one scene, so their scene-clustered intervals are
 ``null`` (one scene shows no spread between scenes); the intervals themselves are tested in
 ``tests/benchmark/test_metrics.py``. Issue 20 regenerated the files for the intervals alone:
-episodes and point estimates were unchanged.
+episodes and point estimates were unchanged. Issue 21 regenerated them for one added key,
+``summary.vs_own`` (the other planners that read no ground truth against ``adaptive``): every
+other key and every episode unchanged.
 """
 
 from __future__ import annotations

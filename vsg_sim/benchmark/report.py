@@ -223,8 +223,8 @@ def _ceiling_table(vs: dict[str, Any] | None) -> list[str]:
 
 
 def _own_planner_lines(summary: dict[str, Any]) -> list[str]:
-    """The project's planner against VSG-Planner and against expected_distance, each figure
-    with its interval."""
+    """The project's planner against VSG-Planner and against expected_distance, and every other
+    planner of the run that reads no ground truth against it, each figure with its interval."""
     lines: list[str] = []
     own = summary.get("own_vs_vsg")
     if own:
@@ -248,6 +248,12 @@ def _own_planner_lines(summary: dict[str, Any]) -> list[str]:
         lines.append(
             f"{OWN_PLANNER} vs expected_distance: saves "
             f"{_estimate(vs_ed['metres_saved_per_trial'], digits=3)} m per trial"
+        )
+    for planner, e in summary.get("vs_own", {}).items():
+        lines.append(
+            f"{planner} vs {OWN_PLANNER}: saves "
+            f"{_estimate(e['metres_saved_per_trial'], digits=3)} m per trial, shorter in "
+            f"{_estimate(e['shorter'], pct=True)} of trials ({100 * e['ties']:.1f}% ties)"
         )
     return lines
 

@@ -79,9 +79,41 @@ def summarise(results: Sequence[EpisodeResult], config: BenchmarkConfig) -> dict
                 table[OWN_PLANNER], table["expected_distance"], boot
             ).as_dict()
         }
+    challengers = _challengers(planners)
+    if OWN_PLANNER in table and challengers:
+        out["vs_own"] = {p: _vs_own(table[p], table[OWN_PLANNER], boot) for p in challengers}
     if CEILING_PLANNER in table and "coverage" in table:
         out["vs_ceiling"] = _vs_ceiling(results, table, planners, boot)
     return out
+
+
+#: Planners compared with the project's own elsewhere in the summary (or its baseline).
+_REPORTED_AGAINST_OWN = frozenset({OWN_PLANNER, "coverage", "vsg", "expected_distance"})
+
+
+def _challengers(planners: Sequence[str]) -> list[str]:
+    """The run's other planners that read no ground truth: each is compared with the
+    project's own, paired (can it beat it with what a robot knows?)."""
+    from vsg_sim.planners.registry import planner_class
+
+    return [
+        p
+        for p in planners
+        if p not in _REPORTED_AGAINST_OWN and not planner_class(p).reads_ground_truth
+    ]
+
+
+def _vs_own(
+    challenger: np.ndarray, own: np.ndarray, boot: ClusterBootstrap
+) -> dict[str, Any]:
+    """Metres ``challenger`` saves over the own planner per trial (positive: it drives less)
+    and the share of trials where it is shorter, paired on the same resampled scenes."""
+    shorter, ties = bm.share_shorter(challenger, own, boot)
+    return {
+        "metres_saved_per_trial": bm.paired_difference(challenger, own, boot).as_dict(),
+        "shorter": shorter.as_dict(),
+        "ties": round(ties, 4),
+    }
 
 
 def _info_per_trial(results: Sequence[EpisodeResult], planner: str, key: str) -> np.ndarray:
