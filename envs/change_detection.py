@@ -502,6 +502,15 @@ class VSGChangeDetectionEnv(gym.Env[Any, np.int64]):
             out[k] = layout.inspection_xy(k, self._plan_xy, self.config)
         return out
 
+    def line_of_sight(self) -> NDArray[np.int64]:
+        """(N,) probe points of each object in line of sight from its viewpoint on the prior
+        map (0: none): the robot's own forecast of how well it will sense each object, from
+        the prior map alone (no ground truth; :class:`~vsg_sim.planners.adaptive.
+        SightedAdaptivePlanner` reads it)."""
+        if self._tables is not None:
+            return self._tables.line_of_sight.copy()
+        return self._require_layout().line_of_sight(self._plan_xy, self.config)
+
     def distance_matrix(self) -> FloatArray:
         """(N + 1, N + 1) driving distances on the prior map; row/column 0 is the start pose.
 

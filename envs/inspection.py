@@ -104,4 +104,5 @@ def planning_problem(
         labels=tuple(prior.labels[int(r)] for r in rows),
         rng=np.random.default_rng(seed),
         supports=supports,
+        line_of_sight=env.line_of_sight(),
     )

@@ -107,6 +107,16 @@ class PairWorld:
         vp = self.viewpoint(k, start_xy, config)
         return vp.xy if vp is not None else self.prior.centroids[self.prior_rows[k], :2]
 
+    def line_of_sight(self, plan_xy: FloatArray, config: EnvConfig) -> NDArray[np.int64]:
+        """(N,) probe points of each object in line of sight from its viewpoint ON THE PRIOR
+        MAP (0 where no viewpoint sees any, or none is reachable): what the robot can tell of
+        its own sensing before it drives, without the realised world."""
+        out = np.zeros(self.num_objects, dtype=np.int64)
+        for k in range(self.num_objects):
+            vp = self.viewpoint(k, plan_xy, config)
+            out[k] = 0 if vp is None else max(int(vp.visible), 0)
+        return out
+
     def node_cells(
         self, start_xy: FloatArray, plan_xy: FloatArray, config: EnvConfig
     ) -> NDArray[np.int64]:

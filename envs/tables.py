@@ -70,6 +70,7 @@ class PairTables:
         node_rows: (S, N + 1, N + 1) grid distances from each node's cell to every node
             (Dijkstra rows, not symmetrised: what the observation reads).
         viewpoints: (N, 2) where each object is inspected from.
+        line_of_sight: (N,) what :meth:`VSGChangeDetectionEnv.line_of_sight` returns.
         detectable: (S, N) what :meth:`VSGChangeDetectionEnv.detectable_changes` returns.
         build_seconds: wall time of the build.
     """
@@ -96,6 +97,7 @@ class PairTables:
     node_cells: IntArray
     node_rows: FloatArray
     viewpoints: FloatArray
+    line_of_sight: IntArray
     detectable: BoolArray
     build_seconds: float
 
@@ -188,6 +190,7 @@ def build_tables(layout: PairWorld, config: EnvConfig) -> PairTables:
         viewpoints=np.array(
             [layout.inspection_xy(k, layout.plan_xy(), config) for k in range(n)]
         ).reshape(n, 2),
+        line_of_sight=layout.line_of_sight(layout.plan_xy(), config),
         detectable=detectable,
         build_seconds=time.perf_counter() - t0,
     )

@@ -201,7 +201,12 @@ class AdaptivePlanner(ExpectedDistancePlanner):
         )
         self._own = _shifted(np.clip(own, 0.0, 1.0), b)
         self._a = _shifted(a, b)  # lone objects
+        self._det = self._detection(problem)
         self._seen = -1  # number of visits the probabilities were last updated for
+
+    def _detection(self, problem: PlanningProblem) -> FloatArray:
+        """(N,) probability that the sensor reports a change of each object that happened."""
+        return np.full(problem.n_objects, self.detection)
 
     def _predictive(self, observation: Observation) -> FloatArray:
         """(N,) probability that each object's change would be reported, given what was seen.
@@ -210,7 +215,7 @@ class AdaptivePlanner(ExpectedDistancePlanner):
         belongs to its support's, a lone object is a group of one (its ``M`` is always 0);
         the slots of load objects hold no group.
         """
-        det = self.detection
+        det = self._det
         load, support = self._load, self._has_group
         # P(change | M = 0, b) and P(change | M = 1, b), each (K, N)
         q0 = np.where(load[None, :], self._own, np.where(support[None, :], self._s, self._a))

@@ -124,6 +124,9 @@ class PlanningProblem:
         supports: ``(N,)`` int64, the object index each object stands / lies on, hangs on or
             is inside of in the prior map (-1: none among the problem's objects); None when
             unknown.
+        line_of_sight: ``(N,)`` int64 >= 0, probe points of each object in line of sight
+            from its viewpoint on the prior map (0: none); None when unknown. The robot's
+            own forecast of how well it will sense each object (no ground truth).
     """
 
     instance_ids: IntArray
@@ -139,6 +142,7 @@ class PlanningProblem:
         default_factory=lambda: np.random.default_rng(0), compare=False, repr=False
     )
     supports: IntArray | None = None
+    line_of_sight: IntArray | None = None
 
     def __post_init__(self) -> None:
         ids = np.asarray(self.instance_ids)
@@ -184,6 +188,14 @@ class PlanningProblem:
             if ((sup < -1) | (sup >= n)).any():
                 raise ValueError(f"supports must hold object indices in [-1, {n}), got {sup!r}")
             object.__setattr__(self, "supports", sup.astype(np.int64))
+        if self.line_of_sight is not None:
+            los = np.asarray(self.line_of_sight)
+            if los.shape != (n,) or not np.issubdtype(los.dtype, np.integer) or (los < 0).any():
+                raise ValueError(
+                    f"line_of_sight must be a non-negative integer array of shape ({n},), "
+                    f"got {los!r}"
+                )
+            object.__setattr__(self, "line_of_sight", los.astype(np.int64))
         if not isinstance(self.rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(self.rng).__name__}")
 

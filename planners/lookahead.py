@@ -33,15 +33,18 @@ Registered as ``lookahead`` (DeltaVSG's probabilities; no ground truth).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
 from vsg_sim.planners.adaptive import AdaptivePlanner
 from vsg_sim.planners.base import Observation, PlanningProblem, RealisedChanges
 from vsg_sim.planners.needs import Need
+from vsg_sim.planners.sighted import SightDetection
 from vsg_sim.planners.tsp import TspConfig
 
-__all__ = ["LookaheadPlanner"]
+__all__ = ["LookaheadPlanner", "SightedLookaheadPlanner"]
 
 
 class LookaheadPlanner(AdaptivePlanner):
@@ -138,3 +141,25 @@ class LookaheadPlanner(AdaptivePlanner):
             self.switches += 1
             self._plan = [best] + [t for t in plan if t != best]
         return best
+
+
+class SightedLookaheadPlanner(LookaheadPlanner):
+    """:class:`LookaheadPlanner` with the line-of-sight detection forecast of
+    :class:`~vsg_sim.planners.sighted.SightedAdaptivePlanner`.
+
+    Args:
+        detection_by_sight: the training split's rates per line-of-sight bin.
+        **kwargs: as :class:`LookaheadPlanner`.
+    """
+
+    name = "lookahead_sighted"
+    label = "lookahead (DeltaVSG, cascades, line of sight)"
+    colour = "#9edae5"  # light cyan
+    needs = frozenset({Need.MODEL_PROBABILITIES, Need.SIGHT_DETECTION})
+
+    def __init__(self, detection_by_sight: dict[str, Any], **kwargs: Any) -> None:
+        self.sight = SightDetection(detection_by_sight, self.name)
+        super().__init__(**kwargs)
+
+    def _detection(self, problem: PlanningProblem) -> NDArray[np.float64]:
+        return self.sight(problem)

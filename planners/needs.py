@@ -12,6 +12,8 @@ need                      how it reaches the planner
 ``TRUE_PROBABILITIES``    ``problem.change_probs``: the generator's true (N, 3) probabilities
 ``CLASS_RATES``           constructor ``class_rates``: (C, 3) per-class rates of training data
 ``ACTIVITY_PRIOR``        constructor ``activity_weights``: (K,) scene-activity prior weights
+``SIGHT_DETECTION``       constructor ``detection_by_sight``: the share of changes the sensor
+                          reported per line-of-sight bin, on the training split
 ``POLICY``                constructor ``policy``: a learned policy file (``None``: shipped)
 ``REALISED_CHANGES``      ``reset(problem, realised)``: the changes of this episode
 ``TRUE_FUTURES``          constructor ``futures``: (K, N) bool, K outcomes of the pair drawn
@@ -43,6 +45,7 @@ class Need(enum.StrEnum):
     TRUE_PROBABILITIES = "true_probabilities"
     CLASS_RATES = "class_rates"
     ACTIVITY_PRIOR = "activity_prior"
+    SIGHT_DETECTION = "sight_detection"
     POLICY = "policy"
     REALISED_CHANGES = "realised_changes"
     TRUE_FUTURES = "true_futures"
@@ -54,6 +57,7 @@ PROBABILITY_NEEDS = frozenset({Need.MODEL_PROBABILITIES, Need.TRUE_PROBABILITIES
 CONSTRUCTOR_ARGUMENTS = {
     Need.CLASS_RATES: "class_rates",
     Need.ACTIVITY_PRIOR: "activity_weights",
+    Need.SIGHT_DETECTION: "detection_by_sight",
     Need.POLICY: "policy",
     Need.TRUE_FUTURES: "futures",
 }

@@ -29,10 +29,11 @@ from vsg_sim.planners.bayes_optimal import (
 )
 from vsg_sim.planners.coverage import CoveragePlanner
 from vsg_sim.planners.expected import ExpectedDistancePlanner, ExpectedDistanceTrueProbPlanner
-from vsg_sim.planners.lookahead import LookaheadPlanner
+from vsg_sim.planners.lookahead import LookaheadPlanner, SightedLookaheadPlanner
 from vsg_sim.planners.needs import CONSTRUCTOR_ARGUMENTS, PROBABILITY_NEEDS, Need
 from vsg_sim.planners.oracle import OraclePlanner
 from vsg_sim.planners.random_valid import RandomValidPlanner
+from vsg_sim.planners.sighted import SightedAdaptivePlanner
 from vsg_sim.planners.vsg_planner import ClassPriorPlanner, VSGPlanner, VSGTrueProbPlanner
 from vsg_sim.suggestions import suggest
 
@@ -61,6 +62,8 @@ PLANNERS: dict[str, type[Planner] | str] = {
             AdaptivePlanner,
             AdaptiveActivityPlanner,
             LookaheadPlanner,
+            SightedAdaptivePlanner,
+            SightedLookaheadPlanner,
             BayesOptimalPlanner,
             BayesOptimalTrueProbPlanner,
             BayesOptimalJointPlanner,

@@ -333,3 +333,19 @@ def test_viewpoint_sensing_senses_everything_in_sight_and_counts_each_change_onc
     assert steps["viewpoint"] < steps["object"]
     with pytest.raises(ValueError, match="sensing"):
         EnvConfig(sensing="camera")  # type: ignore[arg-type]
+
+
+def test_line_of_sight_is_the_viewpoints_visible_probes_on_the_prior_map(dataset: Dataset) -> None:
+    from vsg_sim.envs.inspection import planning_problem
+
+    env = VSGChangeDetectionEnv(dataset, pair=("demo0", "demo0-r1"), max_objects=24)
+    env.reset(seed=0)
+    los = env.line_of_sight()
+    layout = env._require_layout()
+    assert los.shape == (len(env.object_ids),) and los.dtype == np.int64 and (los >= 0).all()
+    for k, count in enumerate(los):
+        vp = layout.viewpoint(k, env._plan_xy, env.config)
+        assert count == (0 if vp is None else max(vp.visible, 0))
+    assert los.max() > 0  # the demo room's objects are in sight
+    problem = planning_problem(env, env.distance_matrix(), 1, 0)
+    np.testing.assert_array_equal(problem.line_of_sight, los)

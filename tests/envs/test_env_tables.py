@@ -44,6 +44,7 @@ def _twin_rollouts(ref: VSGChangeDetectionEnv, tab: VSGChangeDetectionEnv, seed:
     _same(ref.distance_matrix(), tab.distance_matrix(), "distance_matrix")
     _same(ref.detectable_changes(), tab.detectable_changes(), "detectable")
     _same(ref.viewpoints(), tab.viewpoints(), "viewpoints")
+    _same(ref.line_of_sight(), tab.line_of_sight(), "line_of_sight")
     rng = np.random.default_rng(seed)
     steps, done = 0, False
     while not done:

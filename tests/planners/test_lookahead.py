@@ -82,7 +82,9 @@ def test_lookahead_plays_valid_episodes() -> None:
     rng = np.random.default_rng(5)
     for _ in range(4):
         ep = random_problem(rng, 15, int(rng.integers(1, 4)))
-        trace = simulate_on_matrix(make_planner("lookahead", tsp_config=FAST), ep.problem, ep.changed)
+        trace = simulate_on_matrix(
+            make_planner("lookahead", tsp_config=FAST), ep.problem, ep.changed
+        )
         assert len(set(trace.order)) == len(trace.order)
         assert trace.success == (ep.changed[ep.problem.candidates].sum() >= ep.problem.n_changes)
 

@@ -139,6 +139,8 @@ class WorkerSpec:
         root: the data set root (resolved).
         class_rates: (C, 3) per-class change rates of the training split.
         activity_weights: (K,) the adaptive planner's activity prior, or ``None``.
+        sight_detection: the ``adaptive_sighted`` planner's detection per line-of-sight bin
+            (:func:`vsg_sim.benchmark.priors.training_sight_detection`), or ``None``.
         loaded: the run's own loaded inputs, reused by a context built in the same process;
             never pickled (a worker process loads its own).
     """
@@ -147,6 +149,7 @@ class WorkerSpec:
     root: str
     class_rates: np.ndarray
     activity_weights: np.ndarray | None = None
+    sight_detection: dict[str, Any] | None = None
     loaded: Loaded | None = field(default=None, compare=False, repr=False)
 
     def __getstate__(self) -> dict[str, Any]:
@@ -156,6 +159,15 @@ class WorkerSpec:
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
+
+
+def env_options(config: BenchmarkConfig, loaded: Loaded) -> dict[str, Any]:
+    """The benchmark env's options besides its split and noise: objects, sensing, frames."""
+    return {
+        "max_objects": 256,
+        "sensing": "viewpoint" if config.protocol.sensing == "viewpoint" else "object",
+        "scan_transforms": loaded.scan_transforms,
+    }
 
 
 class WorkerContext:
@@ -176,10 +188,8 @@ class WorkerContext:
         self.env = VSGChangeDetectionEnv(
             loaded.dataset,
             split=config.split,
-            max_objects=256,
             cache_size=0,
-            sensing="viewpoint" if config.protocol.sensing == "viewpoint" else "object",
-            scan_transforms=loaded.scan_transforms,
+            **env_options(config, loaded),
             **config.env_noise(),  # none at the default rates: the env before issue 24
         )
         self.dataset = loaded.dataset
@@ -187,6 +197,7 @@ class WorkerContext:
         self.truth = loaded.truth
         self.class_rates = counted_probabilities(spec.class_rates, config.protocol)
         self.activity_weights = spec.activity_weights
+        self.sight_detection = spec.sight_detection
         self._transforms = loaded.scan_transforms
         self._predicted: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._pairs: dict[int, PairData] = {}
@@ -265,6 +276,7 @@ class WorkerContext:
             return {
                 Need.CLASS_RATES: self.class_rates,
                 Need.ACTIVITY_PRIOR: self.activity_weights,
+                Need.SIGHT_DETECTION: self.sight_detection,
                 Need.POLICY: self.config.policy,
             }[need]
 

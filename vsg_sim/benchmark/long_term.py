@@ -385,7 +385,7 @@ def run_long_term(
         for k, s in enumerate(trials)
     ]
     rates = class_change_rates(loaded.dataset, default_taxonomy().num_classes, LabelConfig())
-    spec = LongTermSpec(WorkerSpec(config.benchmark_config(), root, rates, None, loaded),
+    spec = LongTermSpec(WorkerSpec(config.benchmark_config(), root, rates, loaded=loaded),
                         strengths, config.n, config.split, config.planner)  # fmt: skip
     options = {k: v for k, v in asdict(config).items() if k not in ("out", "workers")}
     options["data"] = root

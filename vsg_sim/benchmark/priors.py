@@ -91,3 +91,52 @@ def training_activity_prior(
     if not predicted:
         raise ValueError("the data set has no training pairs to fit the activity prior on")
     return fit_activity_prior(predicted, outcomes)
+
+
+def training_sight_detection(
+    dataset: Dataset,
+    protocol: Protocol,
+    env_kwargs: dict[str, Any],
+    labels: LabelConfig | None = None,
+) -> dict[str, Any]:
+    """The share of true changes (kinds that count) the noiseless sensor reports from the
+    object's viewpoint, per line-of-sight bin of the prior map, over the TRAINING split's
+    reference -> rescan pairs (:func:`vsg_sim.planners.sighted.fit_sight_detection`; the
+    forecast of the ``*_sighted`` planners; about 3 s for the default set: viewpoints and
+    readings only, no driving). ``env_kwargs``: the run's env options, so the sensor is the
+    run's."""
+    from vsg_sim.envs.change_detection import EpisodeError, VSGChangeDetectionEnv
+    from vsg_sim.planners.sighted import fit_sight_detection
+
+    labels = labels or LabelConfig()
+    pairs = [(s, r.scan_id) for s in dataset.split("train") for r in s.rescans]
+    if not pairs:
+        raise ValueError("the data set has no training pairs to fit the sight detection on")
+    env = VSGChangeDetectionEnv(dataset, split="train", cache_size=0, **env_kwargs)
+    los, changed, reported = [], [], []
+    try:
+        for i, (scene, realised) in enumerate(pairs):
+            lab = pair_labels(scene, scene.scene_id, realised, labels)
+            counted_all = counted_changes(lab.y, lab.mask, protocol)  # per prior object
+            if not counted_all.any():
+                continue  # nothing to learn from (and the env has no episode on it)
+            try:
+                env.reset(
+                    seed=i,
+                    options={"scene_id": scene.scene_id, "pair": (scene.scene_id, realised),
+                             "n": None},
+                )  # fmt: skip
+            except EpisodeError:  # no room for the base in this scan
+                continue
+            prior = scene.scan(scene.scene_id).objects
+            counted = counted_all[np.searchsorted(prior.instance_ids, env.object_ids)]
+            los.append(env.line_of_sight())
+            changed.append(counted)
+            reported.append(counted & env.detectable_changes())
+    finally:
+        env.close()
+    if not los:
+        raise ValueError("no training pair with a change that counts: cannot fit sight detection")
+    out = fit_sight_detection(los, changed, reported)
+    out["pairs"] = len(los)
+    return out

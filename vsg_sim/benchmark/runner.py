@@ -53,9 +53,20 @@ from vsg_sim.benchmark.config import (
     config_to_json,
     episode_to_json,
 )
-from vsg_sim.benchmark.episodes import Loaded, WorkerSpec, load_inputs, open_context, run_pair
+from vsg_sim.benchmark.episodes import (
+    Loaded,
+    WorkerSpec,
+    env_options,
+    load_inputs,
+    open_context,
+    run_pair,
+)
 from vsg_sim.benchmark.jobs import detectable_change_counter, plan_jobs
-from vsg_sim.benchmark.priors import class_change_rates, training_activity_prior
+from vsg_sim.benchmark.priors import (
+    class_change_rates,
+    training_activity_prior,
+    training_sight_detection,
+)
 from vsg_sim.benchmark.report import OUTPUT_FILES, write_outputs
 from vsg_sim.benchmark.summary import detectability, summarise
 from vsg_sim.data.fileio import check_writable_dir
@@ -201,6 +212,11 @@ def _run(
         if config.needs(Need.ACTIVITY_PRIOR)
         else None
     )
+    sight = (
+        training_sight_detection(loaded.dataset, config.protocol, env_options(config, loaded))
+        if config.needs(Need.SIGHT_DETECTION)
+        else None
+    )
     config_hash, options = config_fingerprint(config, root)
     with RunFolder(config.out, "benchmark", OUTPUT_FILES) as folder:
         phases["inputs_s"] = time.perf_counter() - t_start
@@ -210,7 +226,9 @@ def _run(
             if executor is not None and not isinstance(executor, ExecutorConfig)
             else make_executor(executor, config.workers)
         )
-        work = Work(WorkerSpec(config, root, rates, activity, loaded), open_context, run_pair)
+        work = Work(
+            WorkerSpec(config, root, rates, activity, sight, loaded), open_context, run_pair
+        )
         phases["plan_s"] = 0.0  # a resume plans nothing: its pairs are in the journal
 
         def plan() -> list[PairJob]:
@@ -234,7 +252,7 @@ def _run(
             unit="pair",
         )
         phases["pairs_s"] = time.perf_counter() - t_start - phases["inputs_s"] - phases["plan_s"]
-        doc = _document(config, root, run, ex, phases, t_start)
+        doc = _document(config, root, run, ex, phases, t_start, sight)
         doc.update(selection_fields(config, loaded))
         results = [e for job in run.tasks for e in run.results[str(job.index)]]
         staging = folder.new_staging()
@@ -290,8 +308,11 @@ def _document(
     executor: Executor,
     phases: dict[str, float],
     t_start: float,
+    sight_detection: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """The results document: the config, the summary with the run's facts, every episode."""
+    """The results document: the config, the summary with the run's facts, every episode
+    (and, when a planner used it, the sight-detection forecast fitted on the training
+    split)."""
     jobs = run.tasks
     results = [e for job in jobs for e in run.results[str(job.index)]]
     results.sort(key=lambda r: (r.pair, r.n, config.planners.index(r.planner)))
@@ -302,6 +323,8 @@ def _document(
         n for n in config.n_values if not any(n in j.n_values for j in jobs)
     ]
     summary["detectability"] = detectability(jobs)
+    if sight_detection is not None:
+        summary["sight_detection"] = sight_detection
     workers = summarise_workers(r.worker for r in run.records.values())
     summary["run"] = {
         "executor": executor.describe(),

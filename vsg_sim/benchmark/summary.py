@@ -103,9 +103,7 @@ def _challengers(planners: Sequence[str]) -> list[str]:
     ]
 
 
-def _vs_own(
-    challenger: np.ndarray, own: np.ndarray, boot: ClusterBootstrap
-) -> dict[str, Any]:
+def _vs_own(challenger: np.ndarray, own: np.ndarray, boot: ClusterBootstrap) -> dict[str, Any]:
     """Metres ``challenger`` saves over the own planner per trial (positive: it drives less)
     and the share of trials where it is shorter, paired on the same resampled scenes."""
     shorter, ties = bm.share_shorter(challenger, own, boot)
