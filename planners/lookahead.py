@@ -58,7 +58,7 @@ class LookaheadPlanner(AdaptivePlanner):
 
     name = "lookahead"
     label = "lookahead (DeltaVSG, cascades)"
-    colour = "#8c564b"  # brown
+    colour = "#ff9896"  # light red: a variant of adaptive
     needs = frozenset({Need.MODEL_PROBABILITIES})
 
     def __init__(

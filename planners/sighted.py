@@ -141,7 +141,7 @@ class SightedAdaptivePlanner(AdaptivePlanner):
 
     name = "adaptive_sighted"
     label = "adaptive (DeltaVSG, cascades, line of sight)"
-    colour = "#17becf"  # cyan
+    colour = "#c5b0d5"  # light purple
     needs = frozenset({Need.MODEL_PROBABILITIES, Need.SIGHT_DETECTION})
 
     def __init__(self, detection_by_sight: dict[str, Any], **kwargs: Any) -> None:

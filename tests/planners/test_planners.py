@@ -39,6 +39,8 @@ def _make(name: str, ep=None):  # type: ignore[no-untyped-def]
         kw["class_rates"] = CLASS_RATES
     if name == "adaptive_activity":
         kw["activity_weights"] = np.exp(-0.5 * np.linspace(-2, 2, 9) ** 2)
+    if name in ("adaptive_sighted", "lookahead_sighted"):
+        kw["detection_by_sight"] = {"bins": [0, 1, 5], "rate": [0.2, 0.7, 0.95]}
     if name == "set_ppo":  # no shipped checkpoint: an untrained network (seeded) plays
         import torch
 
@@ -52,11 +54,15 @@ def _make(name: str, ep=None):  # type: ignore[no-untyped-def]
 
 
 def _episodes(count: int, n_objects: int = 18) -> list:
+    """Random problems, each with a random line of sight per object (the sighted planners
+    read it; the others ignore it)."""
     rng = np.random.default_rng(123)
-    return [
-        random_problem(rng, n_objects, int(rng.integers(1, 5)), prob_noise=0.5)
-        for _ in range(count)
-    ]
+    out = []
+    for _ in range(count):
+        ep = random_problem(rng, n_objects, int(rng.integers(1, 5)), prob_noise=0.5)
+        los = np.random.default_rng(len(out)).integers(0, 8, n_objects)
+        out.append(replace(ep, problem=replace(ep.problem, line_of_sight=los)))
+    return out
 
 
 @pytest.mark.parametrize("name", available_planners())
@@ -192,7 +198,8 @@ def test_registry_errors() -> None:
     with pytest.raises(UnknownPlannerError, match=r"Did you mean 'coverage'.*Known planners:"):
         make_planner("coverag")
     with pytest.raises(
-        UnknownPlannerError, match="Known planners: adaptive, adaptive_activity, bayes_optimal"
+        UnknownPlannerError,
+        match="Known planners: adaptive, adaptive_activity, adaptive_sighted, bayes_optimal",
     ):
         make_planner("zzz")
     with pytest.raises(TypeError, match="planner 'coverage'"):
