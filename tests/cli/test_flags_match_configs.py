@@ -114,6 +114,7 @@ SYNTH_REACH: Reach = {
     "num_scenes": (["--scenes", "20"], 20),
     "seed": (["--seed", "2"], 2),
     "context_strength": (["--context-strength", "0"], 0.0),
+    "class_rate_scale": (["--class-rate-scale", "2"], 2.0),
     "activity_sigma": (["--activity-spread", "0.2"], 0.2),
     "objects_per_scan": (["--objects-per-scan", "14"], 14.0),
     "max_objects": (["--max-objects", "60"], 60),

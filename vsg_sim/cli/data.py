@@ -2,7 +2,8 @@
 
 Sub-commands::
 
-    generate --out DIR [--scenes N] [--seed S] [--context-strength S] [--activity-spread SIGMA]
+    generate --out DIR [--scenes N] [--seed S] [--context-strength S] [--class-rate-scale X]
+             [--activity-spread SIGMA]
              [--visits [T]] [--habit-spread H] [--tidy-factor F] [--visit-interval DAYS]
              [--overwrite]                                     write a synthetic 3RScan folder
     validate [DIR]                                             read everything, check it
@@ -57,6 +58,7 @@ def synth_config_from_args(args: argparse.Namespace) -> SynthConfig:
         num_scenes=args.scenes,
         seed=args.seed,
         context_strength=args.context_strength,
+        class_rate_scale=args.class_rate_scale,
         activity_sigma=args.activity_spread,
         objects_per_scan=args.objects_per_scan,
         max_objects=args.max_objects,
@@ -71,6 +73,7 @@ def synth_config_from_args(args: argparse.Namespace) -> SynthConfig:
 _FLAG_OF_FIELD = {
     "num_scenes": "--scenes",
     "context_strength": "--context-strength",
+    "class_rate_scale": "--class-rate-scale",
     "activity_sigma": "--activity-spread",
     "visits": "--visits",
     "habit_spread": "--habit-spread",
@@ -169,6 +172,13 @@ def _add_generate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> N
         default=_SYNTH.context_strength,
         help="power of every context factor: 0 class rates only, 1 the calibrated default, "
         f">1 stronger; class marginals stay matched ({_SYNTH.context_strength:g})",
+    )
+    g.add_argument(
+        "--class-rate-scale",
+        type=float,
+        default=_SYNTH.class_rate_scale,
+        help="every class's change rates (moved, removed, state) times this, each capped at "
+        f"0.9: a per-class rate shift ({_SYNTH.class_rate_scale:g})",
     )
     g.add_argument(
         "--activity-spread",

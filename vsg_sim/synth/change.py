@@ -109,6 +109,8 @@ STATE_BASE: dict[str, float] = {
 ANCHORED_STATE = frozenset({"curtain", "blanket", "towel", "bag"})
 DEFAULT_STATE_BASE = 0.1
 MAX_PROB = 0.95
+#: The cap of a class's target rate under :attr:`SynthConfig.class_rate_scale`.
+MAX_SCALED_RATE = 0.9
 
 
 _SMALL_DEFAULT = (0.15, 0.02)
@@ -367,6 +369,7 @@ def change_probabilities(
     neutral: frozenset[str] = frozenset(),
     strength: float = 1.0,
     extra: list[ExtraFactors] | None = None,
+    rate_scale: float = 1.0,
 ) -> list[ChangeProbabilities]:
     """Per scene: own and effective probabilities, normalised per class over all scenes.
 
@@ -374,7 +377,10 @@ def change_probabilities(
     the power ``s`` before the per-class scales are solved, and below 1 an object follows its
     support's removal or move with probability ``s`` only (module docstring; 1: unchanged,
     0: the class rates alone). ``extra`` multiplies the (raised) factors of every scene's
-    objects before the scales are solved, so the class marginals stay matched.
+    objects before the scales are solved, so the class marginals stay matched. ``rate_scale``
+    (:attr:`SynthConfig.class_rate_scale`) multiplies every class's target rates (moved,
+    removed, state change; each capped at :data:`MAX_SCALED_RATE`) before the scales are
+    solved: a per-class rate shift (1: unchanged, bit for bit).
     """
     follow = min(1.0, strength)
     flat = _flatten(drafts, neutral, strength, extra)
@@ -382,10 +388,12 @@ def change_probabilities(
     index = {x: i for i, x in enumerate(names)}
     cls = np.array([index[x] for x in flat.labels], dtype=np.int64)
     rates = np.array([base_rates(x, taxonomy) for x in names]).reshape(-1, 2)
+    if rate_scale != 1.0:  # the default path stays bit-identical
+        rates = np.minimum(MAX_SCALED_RATE, rates * rate_scale)
     r, q, R, Q = _solve_removal_and_move(flat, cls, rates, follow)
     door = flat.door
     s = _state_probabilities(
-        names, cls, flat.fs, flat.weight * (1.0 - R), flat.stateful & ~door, state_rate
+        names, cls, flat.fs, flat.weight * (1.0 - R), flat.stateful & ~door, state_rate, rate_scale
     )
     s[door] = q[door]
     out = []
@@ -401,9 +409,11 @@ def _state_probabilities(
     weight: FloatArray,
     stateful: BoolArray,
     state_rate: float,
+    rate_scale: float = 1.0,
 ) -> FloatArray:
     """State change probabilities: anchored classes keep their base, the rest share a scale so
-    that the weighted mean over stateful objects is ``state_rate``."""
+    that the weighted mean over stateful objects is ``state_rate``; then every class's target
+    times ``rate_scale`` (capped at :data:`MAX_SCALED_RATE`)."""
     n = len(cls)
     s = np.zeros(n)
     idx = np.flatnonzero(stateful)
@@ -418,6 +428,8 @@ def _state_probabilities(
     f_mass = float((wc * base * ~anchored).sum())
     lam = max(0.0, (state_rate * total - a_mass) / f_mass) if f_mass > 0 else 0.0
     target = np.where(anchored, base, np.minimum(0.9, lam * base))
+    if rate_scale != 1.0:
+        target = np.minimum(MAX_SCALED_RATE, target * rate_scale)
     uniq, cc = np.unique(c, return_inverse=True)
     s[idx] = solve_scales(cc, fs[idx], weight[idx], target[uniq], lambda p: p)
     return s

@@ -101,6 +101,12 @@ class SynthConfig:
             calibrated default, 0 leaves only the class rates (and what the support cascade
             implies), above 1 strengthens every factor; the per-class marginals are matched
             at every ``s``. The scene activity's spread is ``activity_sigma``.
+        class_rate_scale: every class's target change rates (moved, removed and state change,
+            :func:`vsg_sim.synth.change.change_probabilities`) multiplied by this factor
+            before the per-class scales are solved (each target capped at 0.9): a per-class
+            rate shift, as the misspecification study's test sets use (x0.5, x2). 1 (the
+            default) leaves the calibrated rates, bit for bit. The drafted rooms do not
+            depend on it.
         visits: 0 (default) for the single-visit form: every reference has its rescans drawn
             independently from it, as many as ``rescan_histogram`` says. ``T >= 1``: every
             reference has exactly ``T`` rescans, the visits of a chained change process (visit
@@ -131,6 +137,7 @@ class SynthConfig:
     state_change_rate: float = PAPER_STATE_CHANGE_RATE
     seed: int = 0
     context_strength: float = 1.0
+    class_rate_scale: float = 1.0
     visits: int = 0
     habit_spread: float = DEFAULT_HABIT_SPREAD
     tidy_factor: float = DEFAULT_TIDY_FACTOR
@@ -190,6 +197,9 @@ class SynthConfig:
             raise ValueError(
                 f"SynthConfig.context_strength must be in [0, 4], got {self.context_strength!r}"
             )
+        v = self.class_rate_scale
+        if not (isinstance(v, int | float) and math.isfinite(v) and 0.0 < v <= 4.0):
+            raise ValueError(f"SynthConfig.class_rate_scale must be in (0, 4], got {v!r}")
         if not isinstance(self.visits, int) or not 0 <= self.visits <= MAX_VISITS:
             raise ValueError(
                 f"SynthConfig.visits must be an int in [0, {MAX_VISITS}] (0: single-visit form), "
@@ -229,6 +239,8 @@ class SynthConfig:
         d["splits"] = list(self.splits) if self.splits is not None else None
         if self.context_strength == 1.0:
             del d["context_strength"]  # keeps the files of version-1 defaults byte-identical
+        if self.class_rate_scale == 1.0:
+            del d["class_rate_scale"]  # likewise
         if self.visits == 0:  # likewise: the sequence knobs mean nothing without visits
             for name in ("visits", "habit_spread", "tidy_factor", "visit_interval_days"):
                 del d[name]

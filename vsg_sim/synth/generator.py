@@ -79,7 +79,11 @@ def generate_with_times(
             times,
         )
     probs = change_probabilities(
-        drafts, taxonomy, config.state_change_rate, strength=config.context_strength
+        drafts,
+        taxonomy,
+        config.state_change_rate,
+        strength=config.context_strength,
+        rate_scale=config.class_rate_scale,
     )
     scenes = []
     truths = []
@@ -123,7 +127,12 @@ def activity_blind_probabilities(
     for d in drafts:
         d.activity = 1.0
     scene_probs = change_probabilities(
-        drafts, taxonomy, config.state_change_rate, neutral, config.context_strength
+        drafts,
+        taxonomy,
+        config.state_change_rate,
+        neutral,
+        config.context_strength,
+        rate_scale=config.class_rate_scale,
     )
     out: dict[str, tuple[IntArray, FloatArray]] = {}
     for d, p in zip(drafts, scene_probs, strict=True):

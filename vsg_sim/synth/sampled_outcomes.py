@@ -102,7 +102,11 @@ def sample_outcomes(
     taxonomy = taxonomy or default_taxonomy()
     drafts = draft_scenes(config, np.random.default_rng(config.seed), taxonomy)
     probs = change_probabilities(
-        drafts, taxonomy, config.state_change_rate, strength=config.context_strength
+        drafts,
+        taxonomy,
+        config.state_change_rate,
+        strength=config.context_strength,
+        rate_scale=config.class_rate_scale,
     )
     wanted = None if scenes is None else set(scenes)
     pairs: dict[tuple[str, str], PairSampledOutcomes] = {}

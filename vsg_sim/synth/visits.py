@@ -135,6 +135,7 @@ def generate_visits(
             taxonomy,
             config.state_change_rate,
             strength=config.context_strength,
+            rate_scale=config.class_rate_scale,
             extra=[_extra(c, config.tidy_factor) for c in chains],
         )
         for k, (chain, p) in enumerate(zip(chains, probs, strict=True)):
