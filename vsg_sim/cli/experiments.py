@@ -8,11 +8,12 @@ Example::
     python -m vsg_sim.experiments --table expected --out DIR   # expected metrics, intervals
     python -m vsg_sim.experiments --table futures --out DIR    # learning curve over K futures
     python -m vsg_sim.experiments --table context --out DIR    # factor worth, dose-response
+    python -m vsg_sim.experiments --table misspecification --out DIR  # train at s, score at s'
     python -m vsg_sim.experiments --tables 1 --data-seeds 0,1,2 --out DIR  # over data sets
     python -m vsg_sim.experiments --table real --real-root DIR --out OUT  # public real metadata
 
 What each table holds and how it is scored: :mod:`vsg_sim.learning.experiments` (the studies:
-``expected_study``, ``futures_study``, ``context_study``). ``--quick`` (the < 10 minute budget
+``expected_study``, ``futures_study``, ``context_study``, ``misspecification_study``). ``--quick`` (the < 10 minute budget
 on 2 CPU cores) runs one seed, few epochs and (paper tables) a seeded subset of the training
 pairs, (studies) fewer models, K values and strengths; explicit flags override each of these.
 Every run is journalled in ``--out`` as it finishes (the paper's tables and each study have
@@ -47,6 +48,7 @@ from vsg_sim.cli.experiments_args import (
     QUICK_BOOTSTRAP,
     QUICK_DRAWS,
     STUDIES,
+    misspecification_settings,
     parse_numbers,
     parse_seeds,
     plan_default,
@@ -75,6 +77,14 @@ from vsg_sim.learning.experiments.futures_study import (
     FUTURES_KS,
     QUICK_KS,
     run_futures_study,
+)
+from vsg_sim.learning.experiments.misspecification_study import (
+    QUICK_TEST_STRENGTHS,
+    QUICK_TRAIN_STRENGTHS,
+    RATE_SCALES,
+    TEST_STRENGTHS,
+    TRAIN_STRENGTHS,
+    run_misspecification_study,
 )
 from vsg_sim.learning.experiments.real_study import RealPlan
 from vsg_sim.learning.experiments.studies import (
@@ -172,6 +182,7 @@ def _add_study_arguments(g: argparse._ArgumentGroup) -> None:
         help=f"context study: context strengths ({','.join(f'{s:g}' for s in STRENGTHS)}; quick "
         f"{','.join(f'{s:g}' for s in QUICK_STRENGTHS)})",
     )
+    _add_misspecification_arguments(g)
     g.add_argument("--pairs", default=pairs, choices=PAIR_SETS, help=f"training pairs ({pairs})")
     g.add_argument(
         "--edge-relations", default=relations, choices=EDGE_RELATIONS, help=f"({relations})"
@@ -187,6 +198,32 @@ def _add_study_arguments(g: argparse._ArgumentGroup) -> None:
         type=int,
         default=None,
         help=f"scene-bootstrap replicates ({expected.bootstrap}; quick {QUICK_BOOTSTRAP})",
+    )
+
+
+def _add_misspecification_arguments(g: argparse._ArgumentGroup) -> None:
+    """The training and test settings of ``--table misspecification``."""
+
+    def show(values: Sequence[float]) -> str:
+        return ",".join(f"{v:g}" for v in values)
+
+    g.add_argument(
+        "--train-strengths",
+        default=None,
+        help=f"misspecification study: context strengths trained at ({show(TRAIN_STRENGTHS)}; "
+        f"quick {show(QUICK_TRAIN_STRENGTHS)})",
+    )
+    g.add_argument(
+        "--test-strengths",
+        default=None,
+        help=f"misspecification study: context strengths scored at ({show(TEST_STRENGTHS)}; "
+        f"quick {show(QUICK_TEST_STRENGTHS)})",
+    )
+    g.add_argument(
+        "--rate-scales",
+        default=None,
+        help="misspecification study: per-class rate shifts scored at (of the set at s = 1; "
+        f"{show(RATE_SCALES)}; 'none' for no shift)",
     )
 
 
@@ -251,6 +288,7 @@ def run_study(args: argparse.Namespace) -> int:
         )
     plan = study_plan_from_args(args)
     models = study_models(args)
+    misspec = misspecification_settings(args) if args.table == "misspecification" else None
     ks = (
         parse_numbers(args.futures_list, "--futures-list")
         if args.futures_list is not None
@@ -285,6 +323,8 @@ def run_study(args: argparse.Namespace) -> int:
         res = run_expected_study(data, plan, how, models)
     elif args.table == "futures":
         res = run_futures_study(data, plan, how, ks, models)
+    elif misspec is not None:
+        res = run_misspecification_study(data, plan, how, misspec[0], misspec[1], models)
     else:
         res = run_context_study(data, plan, how, strengths, models)
     print(res["markdown"])

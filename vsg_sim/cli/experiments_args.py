@@ -29,6 +29,16 @@ from vsg_sim.learning.experiments.context_study import (
 from vsg_sim.learning.experiments.futures_study import (
     FUTURES_MODELS,
 )
+from vsg_sim.learning.experiments.misspecification_study import (
+    MISSPEC_MODELS,
+    QUICK_TEST_STRENGTHS,
+    QUICK_TRAIN_STRENGTHS,
+    RATE_SCALES,
+    TEST_STRENGTHS,
+    TRAIN_STRENGTHS,
+    EvalSet,
+    eval_sets,
+)
 from vsg_sim.learning.experiments.real_study import QUICK_REAL_BOOTSTRAP, RealPlan
 from vsg_sim.learning.experiments.studies import (
     StudyPlan,
@@ -36,12 +46,13 @@ from vsg_sim.learning.experiments.studies import (
 from vsg_sim.learning.models import model_class
 from vsg_sim.learning.training import TrainConfig
 
-STUDIES: tuple[str, ...] = ("expected", "futures", "context")
+STUDIES: tuple[str, ...] = ("expected", "futures", "context", "misspecification")
 #: Models of the studies under --quick.
 QUICK_STUDY_MODELS: dict[str, tuple[str, ...]] = {
     "expected": ("deltavsg", "mlp", "class_prior"),
     "futures": ("deltavsg", "class_prior"),
     "context": ("deltavsg", "class_prior"),
+    "misspecification": ("deltavsg", "class_prior"),
 }
 QUICK_DRAWS = 1000
 QUICK_BOOTSTRAP = 200
@@ -180,9 +191,56 @@ def study_models(args: argparse.Namespace) -> tuple[str, ...]:
         return parse_models(args.models)
     if args.quick:
         return QUICK_STUDY_MODELS[args.table]
-    return {"expected": TABLE1_MODELS, "futures": FUTURES_MODELS, "context": CONTEXT_MODELS}[
-        args.table
-    ]
+    return {
+        "expected": TABLE1_MODELS,
+        "futures": FUTURES_MODELS,
+        "context": CONTEXT_MODELS,
+        "misspecification": MISSPEC_MODELS,
+    }[args.table]
+
+
+def _synth_values(
+    text: str | None, flag: str, field: str, default: tuple[float, ...]
+) -> tuple[float, ...]:
+    """Comma-separated values of a :class:`vsg_sim.synth.SynthConfig` field (``default`` when
+    ``text`` is None); a value the generator refuses raises ValueError naming ``flag``."""
+    from vsg_sim.synth import SynthConfig
+
+    values = default if text is None else parse_numbers(text, flag, float)
+    for v in values:
+        try:
+            SynthConfig.from_json({field: v})
+        except ValueError as exc:
+            raise ValueError(f"{flag}: {exc}") from None
+    return tuple(float(v) for v in values)
+
+
+def misspecification_settings(args: argparse.Namespace) -> tuple[tuple[float, ...], list[EvalSet]]:
+    """(training strengths, test sets) of ``--table misspecification``: ``--train-strengths``,
+    ``--test-strengths`` and ``--rate-scales`` (``--quick``: fewer strengths)."""
+    if args.strengths is not None:
+        raise ValueError(
+            "--strengths is the context study's; --table misspecification takes "
+            "--train-strengths and --test-strengths"
+        )
+    quick = bool(args.quick)
+    train = _synth_values(
+        args.train_strengths,
+        "--train-strengths",
+        "context_strength",
+        QUICK_TRAIN_STRENGTHS if quick else TRAIN_STRENGTHS,
+    )
+    test = _synth_values(
+        args.test_strengths,
+        "--test-strengths",
+        "context_strength",
+        QUICK_TEST_STRENGTHS if quick else TEST_STRENGTHS,
+    )
+    if args.rate_scales is not None and args.rate_scales.strip().lower() == "none":
+        rates: tuple[float, ...] = ()
+    else:
+        rates = _synth_values(args.rate_scales, "--rate-scales", "class_rate_scale", RATE_SCALES)
+    return train, eval_sets(test, rates)
 
 
 def plan_from_args(args: argparse.Namespace) -> Plan:

@@ -35,6 +35,7 @@ from vsg_sim.learning.experiments.studies import (
     StudyRun,
     StudyTask,
     run_study,
+    variant_root,
 )
 from vsg_sim.learning.experiments.study_report import (
     aggregate,
@@ -91,17 +92,10 @@ def run_context_study(
 ) -> dict[str, Any]:
     """Score the factors on ``default``, generate (or reuse) a set per strength, train and
     score; write ``context.md``, ``context.json`` and ``context.png``."""
-    from vsg_sim.synth import SynthConfig, cached_dataset_root, read_config
-
-    base_config = read_config(default.root)
-    roots: list[str] = []
-    for s in strengths:
-        cfg = SynthConfig.from_json(base_config.to_json() | {"context_strength": float(s)})
-        if cfg == base_config:
-            roots.append(str(default.root))
-        else:
-            how.log(f"context: data set at s = {s:g} (generated on first use into the cache)")
-            roots.append(str(cached_dataset_root(cfg)))
+    roots = [
+        variant_root(default.root, lambda m: how.log(f"context: {m}"), context_strength=float(s))
+        for s in strengths
+    ]
     configs = [plan.config(m, seed) for m in models for seed in plan.seeds]
     tasks = [StudyTask(root, c) for root in roots for c in configs]
     context = StudyContext(default)

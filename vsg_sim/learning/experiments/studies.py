@@ -232,7 +232,8 @@ def load_study_data(
 
 @dataclass(frozen=True)
 class RunScores:
-    """One trained run scored on the study's rows (the scored split's reference pairs)."""
+    """One trained run scored on the study's rows (the scored split's reference pairs), and on
+    the rows of each further data set of :attr:`StudyTask.score_on`."""
 
     scores: np.ndarray  # (M, 3) in the row order of StudyData.rows
     seconds: float
@@ -242,29 +243,45 @@ class RunScores:
     best_epoch: int
     train_pairs: int
     journalled: bool = False  # read from an earlier run's journal (``--resume``)
+    #: (M_j, 3) scores on the rows of ``StudyTask.score_on[j]`` (its own row order)
+    scores_on: tuple[np.ndarray, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
         d: dict[str, Any] = {f.name: getattr(self, f.name) for f in fields(self)}
         d["scores"] = array_to_json(self.scores)
         d.pop("journalled")
+        if self.scores_on:
+            d["scores_on"] = [array_to_json(a) for a in self.scores_on]
+        else:
+            d.pop("scores_on")  # the journals of single-set studies stay as they were
         return d
 
     @staticmethod
     def from_json(d: Mapping[str, Any]) -> RunScores:
-        return RunScores(**{**d, "scores": array_from_json(d["scores"]), "journalled": True})
+        on = tuple(array_from_json(a) for a in d.get("scores_on", ()))
+        return RunScores(
+            **{**d, "scores": array_from_json(d["scores"]), "journalled": True, "scores_on": on}
+        )
 
 
 @dataclass(frozen=True)
 class StudyTask:
-    """One training run of a study: a configuration with its seed on a data set."""
+    """One training run of a study: a configuration with its seed on a data set, scored on
+    that set's rows and on the rows of every data set of ``score_on`` (other roots: a model
+    trained at one generator setting scored at another)."""
 
     root: str
     config: TrainConfig
+    score_on: tuple[str, ...] = ()
 
     @property
     def key(self) -> str:
-        """``model-sSEED-HASH``: readable, and unique over the data set and the config."""
-        doc = json.dumps({"root": self.root, "train": self.config.to_dict()}, sort_keys=True)
+        """``model-sSEED-HASH``: readable, and unique over the data set(s) and the config (a
+        task without ``score_on`` has the key it had before the field existed)."""
+        body: dict[str, Any] = {"root": self.root, "train": self.config.to_dict()}
+        if self.score_on:
+            body["score_on"] = list(self.score_on)
+        doc = json.dumps(body, sort_keys=True)
         digest = hashlib.sha256(doc.encode()).hexdigest()[:16]
         return f"{self.config.model}-s{self.config.seed}-{digest}"
 
@@ -289,8 +306,24 @@ class StudyContext:
         return self._data[key]
 
 
+def variant_root(default_root: Path, log: Callable[[str], None], **changes: float) -> str:
+    """The root of the synthetic set of ``default_root``'s config with ``changes`` (fields of
+    :class:`vsg_sim.synth.SynthConfig`, e.g. ``context_strength=2.0``): ``default_root``
+    itself when nothing changes, else the cached set (generated on first use)."""
+    from vsg_sim.synth import SynthConfig, cached_dataset_root, read_config
+
+    base = read_config(default_root)
+    cfg = SynthConfig.from_json(base.to_json() | dict(changes))
+    if cfg == base:
+        return str(default_root)
+    said = ", ".join(f"{k} = {v:g}" for k, v in changes.items())
+    log(f"data set at {said} (generated on first use into the cache)")
+    return str(cached_dataset_root(cfg))
+
+
 def score_run(context: StudyContext, task: StudyTask) -> RunScores:
-    """Train ``task``'s config on its data set and score it on the rows of the scored split."""
+    """Train ``task``'s config on its data set and score it on the rows of the scored split
+    (of its own set, then of every set of ``task.score_on``)."""
     data = context.data(task.root)
     config = task.config
     seed_everything(config.seed)
@@ -302,8 +335,16 @@ def score_run(context: StudyContext, task: StudyTask) -> RunScores:
     graphs, keys = scene_graphs(
         getattr(res.splits, data.split), res.spec, config.labels, reference_source_only=True
     )
-    if [(k.scene_id, k.target_id) for k in keys] != [(k.scene_id, k.target_id) for k in data.keys]:
-        raise TrainingError(f"the run's {data.split} pairs differ from the study's rows")
+    _check_rows(keys, data, task.root)
+    scores_on = []
+    for root in task.score_on:  # the same model on the rows of another set
+        other = context.data(root)
+        scenes = other.dataset.split(other.split)  # type: ignore[arg-type]
+        on_graphs, on_keys = scene_graphs(
+            scenes, res.spec, config.labels, reference_source_only=True
+        )
+        _check_rows(on_keys, other, root)
+        scores_on.append(predict_graphs(res.model, on_graphs).prob)
     return RunScores(
         scores=predict_graphs(res.model, graphs).prob,
         seconds=time.perf_counter() - t0,
@@ -312,7 +353,13 @@ def score_run(context: StudyContext, task: StudyTask) -> RunScores:
         epochs_run=len(res.history),
         best_epoch=res.best_epoch,
         train_pairs=res.num_train_pairs,
+        scores_on=tuple(scores_on),
     )
+
+
+def _check_rows(keys: Sequence[PairKey], data: StudyData, root: str) -> None:
+    if [(k.scene_id, k.target_id) for k in keys] != [(k.scene_id, k.target_id) for k in data.keys]:
+        raise TrainingError(f"{root}: the run's {data.split} pairs differ from the study's rows")
 
 
 def _same(context: StudyContext) -> StudyContext:
@@ -322,8 +369,13 @@ def _same(context: StudyContext) -> StudyContext:
 #: The journal form of study runs and their scores.
 STUDY_CODEC: TaskCodec[StudyTask, RunScores] = TaskCodec(
     key=lambda t: t.key,
-    task_to_json=lambda t: {"root": t.root, "config": t.config.to_dict()},
-    task_from_json=lambda d: StudyTask(str(d["root"]), TrainConfig.from_dict(d["config"])),
+    task_to_json=lambda t: (
+        {"root": t.root, "config": t.config.to_dict()}
+        | ({"score_on": list(t.score_on)} if t.score_on else {})
+    ),
+    task_from_json=lambda d: StudyTask(
+        str(d["root"]), TrainConfig.from_dict(d["config"]), tuple(d.get("score_on", ()))
+    ),
     result_to_json=lambda _t, r: r.to_json(),
     result_from_json=RunScores.from_json,
 )
@@ -354,7 +406,7 @@ def run_study(
     Returns:
         what ``write`` returned (the study's results document).
     """
-    roots = sorted({t.root for t in tasks})
+    roots = sorted({r for t in tasks for r in (t.root, *t.score_on)})
     config_hash, options = fingerprint(
         {
             "study": table,
