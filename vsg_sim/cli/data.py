@@ -177,8 +177,7 @@ def _add_generate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> N
         "--class-rate-scale",
         type=float,
         default=_SYNTH.class_rate_scale,
-        help="every class's change rates (moved, removed, state) times this, each capped at "
-        f"0.9: a per-class rate shift ({_SYNTH.class_rate_scale:g})",
+        help=f"every class's change rates times this, capped at 0.9 ({_SYNTH.class_rate_scale:g})",
     )
     g.add_argument(
         "--activity-spread",
