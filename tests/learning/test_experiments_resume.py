@@ -131,13 +131,17 @@ def test_context_study_killed_then_resumed_gives_the_same_table(
     assert not (out / run_dir_name(CONTEXT_JOB)).exists()
 
 
-# --- the expected and futures studies: the same 3 points, every one in make test-slow --------
+# --- the expected, futures and misspecification studies: 3 points each, in make test-slow ----
 #: A study's arguments past the common ones, and the files it writes.
 STUDIES = {
     "expected": (["--models", "mlp,class_prior"], ("expected.json", "expected.md")),
     "futures": (
         ["--models", "class_prior", "--futures-list", "1,3"],
         ("futures.json", "futures.md"),
+    ),
+    "misspecification": (
+        ["--train-strengths", "1,2", "--test-strengths", "0,1", "--rate-scales", "2"],
+        ("misspecification.json", "misspecification.md"),
     ),
 }
 #: What a rerun changes in a study's rows besides the timings: which runs came from a journal.
@@ -160,7 +164,8 @@ def _study_outputs(table: str, out: Path) -> tuple[Any, ...]:
         flags=re.M,
     )
     doc = _strip(json.loads((out / f"{table}.json").read_text()))
-    for row in doc["rows"] if table == "futures" else doc["rows"].values():
+    rows = doc.get("rows") or doc.get("runs") or []
+    for row in rows.values() if isinstance(rows, dict) else rows:
         for key in RERUN:
             row.pop(key, None)
     doc["markdown"] = own(doc["markdown"])
@@ -202,6 +207,7 @@ def test_study_killed_then_resumed_gives_the_same_table(
     [
         ("expected", ["--epochs", "2"], "tasks[*].config.epochs (1 -> 2)"),
         ("futures", ["--futures-list", "1,2"], "tasks[*].config.futures (3 -> 2)"),
+        ("misspecification", ["--epochs", "2"], "tasks[*].config.epochs (1 -> 2)"),
     ],
 )
 def test_study_resume_with_other_options_is_refused(
