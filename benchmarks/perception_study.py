@@ -91,7 +91,9 @@ def perceived_rows(
     predictor: Predictor = context["predictor"]
     rates: np.ndarray = context["rates"]
     on_true: dict[str, np.ndarray] = context["on_true"]
-    names = ("p", "y", "m", "c", "s", MODEL, PRIOR, ON_TRUE)
+    compared: dict[str, Predictor] = context.get("compared", {})
+    models = (MODEL, PRIOR, ON_TRUE, *compared)
+    names = ("p", "y", "m", "c", "s", *models)
     cols: dict[str, list[np.ndarray]] = {k: [] for k in names}
     n = {"objects": 0, "detected": 0, "relabelled": 0, "relations": 0, "perceived_relations": 0}
     missed = np.zeros(2)
@@ -102,6 +104,10 @@ def perceived_rows(
         t, p = true.reference.objects, seen.reference.objects
         rows = np.searchsorted(t.instance_ids, p.instance_ids)
         prob = predictor.predict(seen.reference, to_reference=np.eye(4)).probabilities
+        other = {
+            name: m.predict(seen.reference, to_reference=np.eye(4)).probabilities
+            for name, m in compared.items()
+        }
         n["objects"] += len(t)
         n["detected"] += len(p)
         n["relabelled"] += int((t.class_ids[rows] != p.class_ids).sum())
@@ -123,6 +129,8 @@ def perceived_rows(
             cols[MODEL].append(prob)
             cols[PRIOR].append(rates[p.class_ids])
             cols[ON_TRUE].append(on_true[true.scene_id][rows])
+            for name, q in other.items():
+                cols[name].append(q)
     cat = {k: np.concatenate(v) for k, v in cols.items()}
     rows_out = TruthRows(cat["p"], cat["y"], cat["m"], cat["c"], cat["s"], scene_ids)
     err = np.concatenate(errors)
@@ -136,7 +144,7 @@ def perceived_rows(
             v: float(missed[j] / changes[j]) if changes[j] else 0.0 for j, v in enumerate(SHOWN)
         },
     }
-    return rows_out, {k: cat[k] for k in (MODEL, PRIOR, ON_TRUE)}, stats
+    return rows_out, {k: cat[k] for k in models}, stats
 
 
 def study_level(
@@ -150,8 +158,15 @@ def study_level(
     tax: Taxonomy = context["taxonomy"]
     perceived = perceive_dataset(Dataset(tuple(scenes), ""), config, seed, tax)
     rows, scores, stats = perceived_rows(scenes, perceived, context["pairs"], context)
-    section = expected_section(scores, rows, expected, DIFFERENCES)
+    section = expected_section(scores, rows, expected, differences(context))
     return {"config": asdict(config), "perception": stats, "expected": section}
+
+
+def differences(context: dict[str, Any]) -> tuple[tuple[str, str], ...]:
+    """The paired differences of a run: :data:`DIFFERENCES`, and every compared checkpoint
+    minus the main one and minus the class prior."""
+    extra = [(k, b) for k in context.get("compared", {}) for b in (MODEL, PRIOR)]
+    return (*DIFFERENCES, *extra)
 
 
 def _row(cells: Sequence[str]) -> str:
@@ -161,9 +176,12 @@ def _row(cells: Sequence[str]) -> str:
 def table(levels: dict[str, dict[str, Any]]) -> str:
     """Two markdown tables: what perception did and the realised AUROCs (pooled, within the
     true class); then the paired differences with their 95% intervals."""
+    first = next(iter(levels.values()))["expected"]["reports"]
+    compared = [k for k in first if k not in (MODEL, PRIOR, ON_TRUE)]
     head = ["level", "detected", "relabelled", "missed changes (pos / inst)"]
     for v in SHOWN:
         head += [f"{v}: DeltaVSG", "within", "prior", "DeltaVSG on true graph"]
+        head += [f"{k}{w}" for k in compared for w in ("", " within")]
     lines = [_row(head), "|---" * len(head) + "|"]
     for name, rec in levels.items():
         st, rep = rec["perception"], rec["expected"]["reports"]
@@ -177,13 +195,17 @@ def table(levels: dict[str, dict[str, Any]]) -> str:
                 f"{headline(rep[PRIOR], v, 'auroc'):.3f}",
                 f"{headline(rep[ON_TRUE], v, 'auroc'):.3f}",
             ]
+            for k in compared:
+                cells += [
+                    f"{headline(rep[k], v, 'auroc'):.3f}",
+                    f"{headline(rep[k], v, 'auroc_within_class'):.3f}",
+                ]
         lines.append(_row(cells))
     head = ["level", "difference"] + [f"{v} {m}" for v in SHOWN for m in ("AUROC", "within")]
     lines += ["", _row(head), "|---" * len(head) + "|"]
     for name, rec in levels.items():
-        for a, b in DIFFERENCES:
-            diff = rec["expected"]["differences"][f"{a} - {b}"]
-            cells = [name, f"{a} - {b}"]
+        for key, diff in rec["expected"]["differences"].items():
+            cells = [name, key]
             for v in SHOWN:
                 for m in ("auroc", "auroc_within_class"):
                     c = diff[v][m]
@@ -202,8 +224,30 @@ def parse(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--quick", action="store_true", help="200 draws, 100 replicates")
     parser.add_argument("--data", type=Path, default=None, help="(the default synthetic set)")
     parser.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT)
+    parser.add_argument(
+        "--compare",
+        action="append",
+        default=[],
+        metavar="NAME=PATH",
+        help="another checkpoint scored on the same perceived graphs, with its differences "
+        "to --checkpoint and to the class prior (repeatable)",
+    )
     parser.add_argument("--out", type=Path, default=None, help="write the results as JSON")
     return parser.parse_args(argv)
+
+
+def compared_paths(items: Sequence[str]) -> dict[str, Path]:
+    """``NAME=PATH`` items of ``--compare`` as name -> path (ValueError naming the flag)."""
+    out: dict[str, Path] = {}
+    for item in items:
+        name, sep, path = item.partition("=")
+        name = name.strip()
+        if not sep or not name or not path.strip():
+            raise ValueError(f"argument --compare: expected NAME=PATH, got {item!r}")
+        if name in (MODEL, PRIOR, ON_TRUE) or name in out:
+            raise ValueError(f"argument --compare: the name {name!r} is taken")
+        out[name] = Path(path.strip())
+    return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -211,6 +255,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         configs = [perception_config(x.strip(), "--levels") for x in args.levels.split(",")]
         seeds = [int(x) for x in args.seeds.split(",")]
+        compare = compared_paths(args.compare)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -225,7 +270,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     predictor = Predictor.from_checkpoint(args.checkpoint, tax)
     labels = predictor.checkpoint.config.labels
     scenes = dataset.split(args.split)
-    context = {
+    context: dict[str, Any] = {
         "taxonomy": tax,
         "predictor": predictor,
         "rates": class_change_rates(dataset, tax.num_classes, labels),
@@ -234,6 +279,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             s.scene_id: predictor.predict(s.reference, to_reference=np.eye(4)).probabilities
             for s in scenes
         },
+        "compared": {k: Predictor.from_checkpoint(p, tax) for k, p in compare.items()},
     }
     expected = ExpectedConfig(draws=200, bootstrap=100, bootstrap_draws=2) if args.quick else (
         ExpectedConfig()
@@ -266,6 +312,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "pairs": pairs,
             "seeds": seeds,
             "checkpoint": str(args.checkpoint),
+            "compared": {k: str(p) for k, p in compare.items()},
             "quick": args.quick,
             "class_prior": "vsg_sim.benchmark.priors.class_change_rates (training split), "
             "read at the perceived class",

@@ -78,6 +78,8 @@ TRAIN_REACH: Reach = {
     "futures": (["--futures", "3"], 3),
     "future_weight": (["--future-weight", "future"], "future"),
     "pairs": (["--pairs", "reference"], "reference"),
+    "perception": (["--perception", "poor"], "poor"),
+    "perception_seed": (["--perception-seed", "5"], 5),
     "embedding.level": (["--level", "nyu40"], "nyu40"),
     "embedding.encoding": (["--encoding", "pca"], "pca"),
     "embedding.dim": (["--dim", "48"], 48),

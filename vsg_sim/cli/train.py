@@ -36,6 +36,7 @@ import torch
 from vsg_sim.cli.common import run_command
 from vsg_sim.data.fileio import atomic_write_text
 from vsg_sim.data.labels import POSITION_RULES, LabelConfig
+from vsg_sim.data.perception import PERCEPTION_LEVELS
 from vsg_sim.data.taxonomy import GROUP_LEVELS
 from vsg_sim.learning.embedding import EDGE_FRAMES, EDGE_RELATIONS, NODE_ENCODINGS, EmbeddingConfig
 from vsg_sim.learning.models import model_names
@@ -138,6 +139,20 @@ def _add_training_arguments(p: argparse.ArgumentParser) -> None:
         choices=PAIR_SETS,
         help=f"training pairs: all ordered scan pairs, or reference -> rescan only ({_T.pairs})",
     )
+    p.add_argument(
+        "--perception",
+        default=_T.perception,
+        choices=tuple(PERCEPTION_LEVELS),
+        help="train and validate on PERCEIVED reference graphs of this level (a fresh noise "
+        "draw per epoch, true labels of the detected objects; vsg_sim.learning."
+        f"perceived_training) ({_T.perception})",
+    )
+    p.add_argument(
+        "--perception-seed",
+        type=int,
+        default=_T.perception_seed,
+        help=f"seed of the perception noise ({_T.perception_seed})",
+    )
 
 
 def _add_embedding_arguments(p: argparse.ArgumentParser) -> None:
@@ -208,6 +223,8 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         futures=args.futures,
         future_weight=args.future_weight,
         pairs=args.pairs,
+        perception=args.perception,
+        perception_seed=args.perception_seed,
     )
 
 
@@ -273,7 +290,7 @@ def provenance(args: argparse.Namespace, config: TrainConfig, root: Path) -> dic
         "edge_relations": config.embedding.edge_relations,
     }
     data_seed = args.data_seed if args.data_seed is not None else (0 if args.data is None else None)
-    return {
+    record = {
         "data": str(root),
         "data_seed": data_seed,
         "data_index_sha256": file_digest(Path(root) / "3RScan.json"),
@@ -283,6 +300,28 @@ def provenance(args: argparse.Namespace, config: TrainConfig, root: Path) -> dic
         ),
         **training_record(config),
         **setting_record(setting),
+    }
+    if config.perception != "none":  # a default run's card is the one written before
+        record["perception"] = perception_record(config)
+    return record
+
+
+def perception_record(config: TrainConfig) -> dict[str, Any]:
+    """What the card says of a run on perceived graphs: level, seed and its figures, what is
+    trained and validated on (:mod:`vsg_sim.learning.perceived_training`)."""
+    from dataclasses import asdict
+
+    from vsg_sim.data.perception import perception_config
+    from vsg_sim.learning.perceived_training import PERCEIVED
+
+    return {
+        "level": config.perception,
+        "seed": config.perception_seed,
+        "config": asdict(perception_config(config.perception)),
+        "augmentation": "fresh per epoch (copy e of epoch e, seeded by seed, e and the scene id)",
+        "validation": "one fixed perceived copy (copy 0) of the validation references at the "
+        "same level: early stopping, Platt calibration and thresholds",
+        "note": PERCEIVED,
     }
 
 

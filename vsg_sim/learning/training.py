@@ -40,6 +40,7 @@ import torch.nn.functional as F
 from torch import Tensor
 from torch_geometric.data import Data
 
+from vsg_sim.data.perception import perception_config
 from vsg_sim.data.scene import Dataset
 from vsg_sim.data.taxonomy import Taxonomy
 from vsg_sim.learning.calibration import describe, fit_platt
@@ -52,9 +53,12 @@ from vsg_sim.learning.dataset import (
     split_scans,
 )
 from vsg_sim.learning.embedding import VARIABILITIES, EmbeddingSpec, collate_graphs, fit_embedding
+from vsg_sim.learning.graph_groups import Group as _Group
+from vsg_sim.learning.graph_groups import group_graphs as _group
 from vsg_sim.learning.inference import predict_logits, predictions_from_logits
 from vsg_sim.learning.metrics import Predictions, choose_thresholds, mean_auroc, report
 from vsg_sim.learning.models import ChangeModel, build_model
+from vsg_sim.learning.perceived_training import PERCEIVED, PerceivedData, perceived_training_data
 from vsg_sim.learning.sampled_outcomes import attach_sampled_outcomes
 from vsg_sim.learning.training_config import (
     CALIBRATIONS,
@@ -175,55 +179,6 @@ class TrainResult:
     num_train_pairs: int = 0
 
 
-@dataclass(frozen=True)
-class _Group:
-    """The pairs that share one source graph: the graph once, their labels stacked.
-
-    ``rows`` (T * N,) maps every stacked label row to its node of ``graph``; ``pairs`` is the
-    number of scan pairs the members stand for (a graph's ``pair_weight``, default 1: the
-    futures of one pair share it).
-    """
-
-    graph: Data
-    members: tuple[int, ...]
-    y: Tensor
-    mask: Tensor
-    rows: Tensor
-    positives: float
-    pairs: float
-
-
-def _group(graphs: Sequence[Data], groups: Sequence[int] | None) -> list[_Group]:
-    if groups is None:
-        groups = list(range(len(graphs)))
-    if len(groups) != len(graphs):
-        raise TrainingError(f"{len(groups)} group ids for {len(graphs)} graphs")
-    members: dict[int, list[int]] = {}
-    for i, gid in enumerate(groups):
-        members.setdefault(int(gid), []).append(i)
-    out = []
-    for idx in members.values():
-        first = graphs[idx[0]]
-        n = int(first.num_nodes)
-        for i in idx[1:]:
-            if int(graphs[i].num_nodes) != n:
-                raise TrainingError("graphs of one group must share their source graph")
-        y = torch.cat([graphs[i].y for i in idx])
-        mask = torch.cat([graphs[i].mask for i in idx])
-        out.append(
-            _Group(
-                graph=first,
-                members=tuple(idx),
-                y=y,
-                mask=mask,
-                rows=torch.arange(n).repeat(len(idx)),
-                positives=float((y * mask).sum()),
-                pairs=float(sum(float(graphs[i].get("pair_weight", 1.0)) for i in idx)),
-            )
-        )
-    return out
-
-
 def _batches(groups: Sequence[_Group], order: Sequence[int], batch_size: int) -> list[list[int]]:
     """Consecutive groups of ``order`` until each batch holds >= ``batch_size`` pairs."""
     out: list[list[int]] = []
@@ -293,6 +248,7 @@ def fit_graphs(
     train_groups: Sequence[int] | None = None,
     val_groups: Sequence[int] | None = None,
     checkpoints: TrainingProgress | None = None,
+    epoch_groups: Callable[[int], list[_Group]] | None = None,
 ) -> tuple[list[dict[str, float]], int, list[float]]:
     """Train ``model`` in place on labelled graphs (seeded by ``config.seed``).
 
@@ -308,6 +264,9 @@ def fit_graphs(
     The best state (validation mean AUROC) is loaded back at the end. ``checkpoints`` saves
     the loop's state after every epoch and, when resuming, continues from the saved one
     (:mod:`vsg_sim.learning.training_progress`): the result is the uninterrupted run's.
+    ``epoch_groups`` (epoch -> groups) replaces the training groups every epoch (perception
+    augmentation, :mod:`vsg_sim.learning.perceived_training`); ``train_graphs`` then only
+    give the positive weights and ``fit_statistics``.
 
     Returns:
         (history, best epoch (0 for non-trainable models), positive weights).
@@ -323,7 +282,7 @@ def fit_graphs(
     from tqdm.auto import tqdm
 
     gen = torch.Generator().manual_seed(config.seed)
-    groups = _group(train_graphs, train_groups)
+    groups = _group(train_graphs, train_groups) if epoch_groups is None else []
     val = _group(val_graphs, val_groups)
     val_chunks = [list(range(i, min(i + 64, len(val)))) for i in range(0, len(val), 64)]
     with torch.random.fork_rng(devices=[]):
@@ -343,6 +302,8 @@ def fit_graphs(
         )
         for epoch in bar:
             t0 = time.perf_counter()
+            if epoch_groups is not None:
+                groups = epoch_groups(epoch)
             order = _epoch_order(groups, config.sampling, gen)
             loss = _train_epoch(model, opt, groups, order, config, w)
             val_auc = _val_auroc(model, val, val_chunks)
@@ -452,14 +413,18 @@ def _training_data(
     return _TrainingData(spec, train_graphs, train_keys, val_graphs, val_keys, n_pairs)
 
 
-def _describe_data(splits: Splits, data: _TrainingData, config: TrainConfig) -> str:
+def _describe_data(splits: Splits, data: _TrainingData | PerceivedData, config: TrainConfig) -> str:
     """One line on the splits, the pairs and the embedding (the run's first log line)."""
     spec = data.spec
     return (
         f"{len(splits.train)} train / {len(splits.validation)} validation / {len(splits.test)} "
         f"test scenes{' (validation held out of train)' if splits.held_out_from_train else ''}; "
         f"{data.num_train_pairs} train pairs"
-        + (f" ({len(data.train_graphs)} labelled futures)" if config.futures > 1 else "")
+        + (
+            f" ({len(data.train_graphs)} labelled futures)"
+            if config.futures > 1 and isinstance(data, _TrainingData)
+            else ""
+        )
         + f", {len(data.val_graphs)} validation pairs"
         + (" (with futures)" if config.futures > 1 else "")
         + "; "
@@ -515,7 +480,15 @@ def train(
     t0 = time.perf_counter()
     say = log or (lambda _msg: None)
     splits = make_splits(dataset, config.validation_fraction, config.seed)
-    data = _training_data(splits, taxonomy, config, max_train_pairs, futures)
+    data: _TrainingData | PerceivedData
+    if perception_config(config.perception).is_identity:
+        data = _training_data(splits, taxonomy, config, max_train_pairs, futures)
+    else:
+        spec = fit_embedding(split_scans(splits.train), taxonomy, config.embedding)
+        data = perceived_training_data(
+            splits.train, splits.validation, spec, taxonomy, config, max_train_pairs, futures
+        )
+        say(f"perception {config.perception!r} (seed {config.perception_seed}): {PERCEIVED}")
     say(f"{_describe_data(splits, data, config)} ({time.perf_counter() - t0:.1f} s)")
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(config.seed)
@@ -530,6 +503,7 @@ def train(
         train_groups=source_groups(data.train_keys),
         val_groups=source_groups(data.val_keys),
         checkpoints=checkpoints,
+        epoch_groups=data.epoch_groups if isinstance(data, PerceivedData) else None,
     )
     val_preds = _calibrated_predictions(model, data.val_graphs, config, say)
     thresholds = choose_thresholds(val_preds)

@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any, Literal
 
 from vsg_sim.data.labels import LabelConfig
+from vsg_sim.data.perception import perception_config
 from vsg_sim.learning.dataset import TrainingError
 from vsg_sim.learning.embedding import EmbeddingConfig
 from vsg_sim.learning.models import model_class
@@ -29,6 +30,10 @@ FutureWeight = Literal["pair", "future"]
 FUTURE_WEIGHTS: tuple[FutureWeight, ...] = ("pair", "future")
 PairSet = Literal["all", "reference"]
 PAIR_SETS: tuple[PairSet, ...] = ("all", "reference")
+
+#: Fields :meth:`TrainConfig.to_dict` leaves out at these values (added after checkpoints
+#: had been written: a default configuration keeps its recorded form).
+_OMITTED_DEFAULTS: dict[str, Any] = {"perception": "none", "perception_seed": 0}
 
 
 @dataclass(frozen=True)
@@ -69,6 +74,16 @@ class TrainConfig:
             get the same K futures, each counted (early stopping and calibration see them).
         pairs: ``"all"`` (default) ordered scan pairs of the training scenes, or only the
             ``"reference"`` -> rescan pairs (the pairs futures exist for).
+        perception: a level of :data:`vsg_sim.data.perception.PERCEPTION_LEVELS`: ``"none"``
+            (default) trains on the annotated graphs; another level trains and validates on
+            PERCEIVED reference graphs with the TRUE labels of the detected objects
+            (:mod:`vsg_sim.learning.perceived_training`: a fresh perceived copy of every
+            training reference per epoch, one fixed copy of the validation references).
+        perception_seed: seeds the perception noise (with the epoch and the scene id).
+
+    :meth:`to_dict` leaves out ``perception`` / ``perception_seed`` where they have their
+    defaults, so a default run's recorded configuration (and the fingerprint of its
+    progress file) is the one written before these fields existed.
     """
 
     model: str = "deltavsg"
@@ -89,6 +104,8 @@ class TrainConfig:
     futures: int = 1
     future_weight: FutureWeight = "pair"
     pairs: PairSet = "all"
+    perception: str = "none"
+    perception_seed: int = 0
 
     def __post_init__(self) -> None:
         model_class(self.model)  # raises with suggestions
@@ -118,6 +135,15 @@ class TrainConfig:
             raise TrainingError(
                 f"TrainConfig.validation_fraction must lie in (0, 1), got {self.validation_fraction}"
             )
+        try:
+            perception_config(self.perception, "TrainConfig.perception")
+        except ValueError as exc:
+            raise TrainingError(str(exc)) from None
+        seed = self.perception_seed
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise TrainingError(
+                f"TrainConfig.perception_seed must be an integer >= 0, got {seed!r}"
+            )
         if not isinstance(self.embedding, EmbeddingConfig):
             raise TrainingError("TrainConfig.embedding must be an EmbeddingConfig")
         if not isinstance(self.labels, LabelConfig):
@@ -127,6 +153,9 @@ class TrainConfig:
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["model_kwargs"] = dict(self.model_kwargs)
+        for name, default in _OMITTED_DEFAULTS.items():
+            if d[name] == default:
+                del d[name]  # a default run records what it recorded before the field
         return d
 
     @staticmethod
