@@ -1,7 +1,7 @@
 """How DeltaVSG and the class prior fare on perceived scene graphs instead of annotated ones.
 
-    python benchmarks/perception_study.py [--levels none,realistic,poor] [--seed 0] [--quick]
-        [--split test] [--data DIR] [--checkpoint C] [--out FILE.json]
+    python benchmarks/perception_study.py [--levels none,realistic,poor] [--seeds 0] [--quick]
+        [--split test] [--data DIR] [--checkpoint C] [--compare NAME=PATH ...] [--out FILE.json]
 
 For each perception level of :mod:`vsg_sim.data.perception`, every reference scan of the split
 (default: test) of the default synthetic set is perceived (objects missed by size, similar
@@ -15,6 +15,11 @@ pooled and within-class AUROC (within the TRUE class) of position and instance, 
 expected, and the paired scene-bootstrap BCa interval of DeltaVSG minus the class prior. A
 missed object is simply not scored: the "missed changes" column is the share of the true
 changes that fall on missed objects, which no map of that level can show.
+
+``--compare NAME=PATH`` (repeatable) scores further checkpoints on the same perceived graphs
+(e.g. DeltaVSG trained on perceived graphs, ``python -m vsg_sim.train --perception realistic``)
+with the paired differences NAME - deltavsg and NAME - class_prior; compare them with
+``--split validation`` and read the chosen one on test once.
 
 Prints a markdown table; ``--out`` writes everything as JSON. ``--quick``: 200 outcome draws
 and 100 bootstrap replicates (the default: 2,000 and 1,000). The levels' figures are
@@ -236,6 +241,22 @@ def parse(argv: Sequence[str] | None) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
+def selection(split: str, compare: dict[str, Path]) -> dict[str, str]:
+    """``selected_on`` / ``selection`` of a run: nothing is chosen without ``--compare``; with
+    it, the checkpoints are compared on validation to choose one, and a test run is the final
+    row of that choice (read once)."""
+    if not compare:
+        return {
+            "selected_on": "none",
+            "selection": "nothing is chosen: the given checkpoint and fixed perception levels",
+        }
+    if split == "validation":
+        what = "the compared checkpoints side by side on validation, to choose one"
+    else:
+        what = "the final row of a choice made on the validation split (read once)"
+    return {"selected_on": "validation", "selection": what}
+
+
 def compared_paths(items: Sequence[str]) -> dict[str, Path]:
     """``NAME=PATH`` items of ``--compare`` as name -> path (ValueError naming the flag)."""
     out: dict[str, Path] = {}
@@ -304,8 +325,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.out is not None:
         doc = {
             "command": "python benchmarks/perception_study.py " + " ".join(argv or sys.argv[1:]),
-            "selected_on": "none",
-            "selection": "nothing is chosen: the shipped checkpoint and fixed perception levels",
+            **selection(args.split, compare),
             "data": str(root),
             "split": args.split,
             "scenes": len(scenes),

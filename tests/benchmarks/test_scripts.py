@@ -398,3 +398,25 @@ def test_perception_study_tiny(
     assert none["expected"]["interval"]["method"] == "BCa"
     assert run_main("perception_study", "--levels", "realistc") == 2
     assert "Did you mean 'realistic'" in capsys.readouterr().err
+
+
+def test_perception_study_compares_checkpoints(
+    synthetic_root: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--compare``: another checkpoint side by side, with its differences to the main one and
+    to the class prior; comparing on validation records ``selected_on: validation``."""
+    from vsg_sim.learning.prediction import DEFAULT_CHECKPOINT
+
+    out = tmp_path / "compare.json"
+    argv = ["--quick", "--data", synthetic_root, "--levels", "none,realistic", "--out", out]
+    same = ["--split", "validation", "--compare", f"same={DEFAULT_CHECKPOINT}"]
+    assert run_main("perception_study", *argv, *same) == 0
+    assert "| realistic | same - deltavsg |" in capsys.readouterr().out
+    doc = json.loads(out.read_text())
+    assert doc["selected_on"] == "validation" and doc["split"] == "validation"
+    for level in doc["levels"].values():
+        diffs = level["expected"]["differences"]
+        assert diffs["same - deltavsg"]["position"]["auroc"]["diff"] == 0.0
+        assert "same - class_prior" in diffs
+    assert run_main("perception_study", "--compare", "deltavsg=x.pt") == 2
+    assert "--compare" in capsys.readouterr().err
