@@ -237,6 +237,7 @@ def parse(argv: Sequence[str] | None) -> argparse.Namespace:
         help="another checkpoint scored on the same perceived graphs, with its differences "
         "to --checkpoint and to the class prior (repeatable)",
     )
+    parser.add_argument("--note", default=None, help="free text recorded in the JSON (the choice)")
     parser.add_argument("--out", type=Path, default=None, help="write the results as JSON")
     return parser.parse_args(argv)
 
@@ -326,6 +327,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         doc = {
             "command": "python benchmarks/perception_study.py " + " ".join(argv or sys.argv[1:]),
             **selection(args.split, compare),
+            "note": args.note,
             "data": str(root),
             "split": args.split,
             "scenes": len(scenes),

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -107,7 +108,7 @@ def test_epochs_draw_fresh_copies_with_true_labels(synthetic_root: Path) -> None
     assert len(data.val_graphs) == len(data.val_keys) > 0
 
 
-def _train(root: Path, out: Path, *extra: str) -> dict:  # type: ignore[type-arg]
+def _train(root: Path, out: Path, *extra: str) -> dict[str, Any]:
     args = ["--data", str(root), "--out", str(out), "--epochs", "2", "--futures", "2"]
     flags = ["--pairs", "reference", "--no-progress", "--quiet", "--tau", "1.0", *extra]
     assert train_cli.main([*args, *flags]) == 0

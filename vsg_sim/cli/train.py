@@ -14,7 +14,12 @@ the epoch, calibration and thresholds are chosen on validation; ``setting_select
 the training setting of the flags was chosen, :mod:`vsg_sim.learning.selection`; the data set's
 ``data_index_sha256`` and ``data_seed``). ``--futures K`` (synthetic data only)
 trains on K outcomes of every training reference -> rescan pair: the written one and K - 1
-drawn from the generator's change process (:mod:`vsg_sim.learning.sampled_outcomes`). After every
+drawn from the generator's change process (:mod:`vsg_sim.learning.sampled_outcomes`).
+``--perception LEVEL`` (``realistic``, ``poor``; ``--perception-seed S``) trains and validates
+on PERCEIVED reference graphs (:mod:`vsg_sim.learning.perceived_training`: a fresh perceived
+copy of the training references every epoch, the true labels of the detected objects; early
+stopping, calibration and thresholds on a perceived copy of the validation references); the
+card records the level and seed under ``perception``. After every
 epoch the run's state is saved in ``<out>.progress.pt``: ``--resume`` continues a killed run
 from its last epoch to the checkpoint an uninterrupted run writes
 (:mod:`vsg_sim.learning.training_progress`), ``--restart`` discards it. Expected errors

@@ -264,9 +264,9 @@ def fit_graphs(
     The best state (validation mean AUROC) is loaded back at the end. ``checkpoints`` saves
     the loop's state after every epoch and, when resuming, continues from the saved one
     (:mod:`vsg_sim.learning.training_progress`): the result is the uninterrupted run's.
-    ``epoch_groups`` (epoch -> groups) replaces the training groups every epoch (perception
-    augmentation, :mod:`vsg_sim.learning.perceived_training`); ``train_graphs`` then only
-    give the positive weights and ``fit_statistics``.
+    ``epoch_groups`` (epoch -> groups, :mod:`vsg_sim.learning.perceived_training`) replaces
+    the training groups every epoch; ``train_graphs`` then only feed the positive weights
+    and ``fit_statistics``.
 
     Returns:
         (history, best epoch (0 for non-trainable models), positive weights).
@@ -302,8 +302,7 @@ def fit_graphs(
         )
         for epoch in bar:
             t0 = time.perf_counter()
-            if epoch_groups is not None:
-                groups = epoch_groups(epoch)
+            groups = groups if epoch_groups is None else epoch_groups(epoch)
             order = _epoch_order(groups, config.sampling, gen)
             loss = _train_epoch(model, opt, groups, order, config, w)
             val_auc = _val_auroc(model, val, val_chunks)
