@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -101,3 +102,49 @@ def test_planners_without_a_model_need_no_checkpoints(small_default_sets: Path) 
     assert benchmark.main([*argv, "--out", str(tmp / "b")]) == 0
     doc = json.loads((tmp / "b" / "replication.json").read_text())
     assert doc["training_seeds"] == [0] and doc["checkpoints"] == {}  # one run: no model
+
+
+def _figures(run: Path) -> tuple[list[dict], dict]:
+    """A run's episodes without their timings, and its summary without the run's facts."""
+    doc = json.loads((run / "results.json").read_text())
+    episodes = [{k: v for k, v in e.items() if k != "wall_s"} for e in doc["episodes"]]
+    summary = {k: v for k, v in doc["summary"].items()
+               if k not in ("wall_s", "peak_rss_mb", "run", "mean_episode_wall_ms")}  # fmt: skip
+    return episodes, summary
+
+
+def test_later_training_seeds_reuse_the_model_free_episodes(small_default_sets: Path) -> None:
+    """The runs after a data set's first take coverage's and the oracle's episodes from it:
+    the same figures as playing them again, and fewer episodes played."""
+    from vsg_sim.benchmark.config import BenchmarkConfig, BenchmarkError
+    from vsg_sim.benchmark.replication import run_replicated_benchmark
+    from vsg_sim.benchmark.runner import check_reusable, config_fingerprint
+    from vsg_sim.synth import default_dataset_root
+
+    tmp = small_default_sets
+    ck = tmp / "checkpoints"
+    for t in (0, 1):
+        _train(ck, 3, t)
+    roots = {3: default_dataset_root(3)}
+    config = BenchmarkConfig(planners=("coverage", "vsg", "oracle"), split="train",
+                             n_values=(1, 2), max_pairs=2, record_pairs=0)  # fmt: skip
+    for reuse, name in ((True, "reused"), (False, "played")):
+        run_replicated_benchmark(
+            replace(config, out=tmp / name), roots, (0, 1), ck, progress=False, reuse=reuse
+        )
+    second = json.loads((tmp / "reused" / "data3-seed1" / "results.json").read_text())
+    assert second["config"]["reuse_episodes"] == str(tmp / "reused" / "data3-seed0")
+    for run in ("data3-seed0", "data3-seed1"):
+        assert _figures(tmp / "reused" / run) == _figures(tmp / "played" / run)
+    # not played again: the model-free episodes carry the first run's own timings
+    first = json.loads((tmp / "reused" / "data3-seed0" / "results.json").read_text())
+    walls = {
+        d: [(e["planner"], e["wall_s"]) for e in doc["episodes"] if e["planner"] != "vsg"]
+        for d, doc in (("first", first), ("second", second))
+    }
+    assert walls["first"] == walls["second"] and walls["first"]
+    # another seed means other trials: refused, naming it
+    other = replace(config, seed=1, data=roots[3])
+    _, options = config_fingerprint(other, str(roots[3]))
+    with pytest.raises(BenchmarkError, match="differs in: seed"):
+        check_reusable(tmp / "reused" / "data3-seed0", options)

@@ -50,6 +50,25 @@ class BenchmarkError(ValueError):
     """The benchmark cannot run as asked (bad planner, n, data, checkpoint or output folder)."""
 
 
+#: What a planner may read and still play the same episode whatever the model: the truth,
+#: the training split's class rates and sight detection. Its episodes can be reused between
+#: runs that differ only in the checkpoint (``BenchmarkConfig.reuse_episodes``).
+MODEL_FREE_NEEDS = frozenset(
+    {
+        Need.TRUE_PROBABILITIES,
+        Need.TRUE_FUTURES,
+        Need.REALISED_CHANGES,
+        Need.CLASS_RATES,
+        Need.SIGHT_DETECTION,
+    }
+)
+
+
+def model_free(planner: str) -> bool:
+    """The planner's episodes do not depend on the DeltaVSG checkpoint or a policy."""
+    return planner_class(planner).needs <= MODEL_FREE_NEEDS
+
+
 @dataclass(frozen=True)
 class BenchmarkConfig:
     """Every option of the benchmark (the CLI flags take their defaults from these fields).
@@ -77,6 +96,12 @@ class BenchmarkConfig:
             senses from the true one; the recording shows both paths.
         false_positive_rate, false_negative_rate: the change sensor's error rates
             (``SensorConfig``; default 0: a noise-free sensor).
+        reuse_episodes: the output folder of a finished run with the same data, split,
+            seed, n values, protocol and noise: the episodes of the planners that read no
+            model (:data:`MODEL_FREE_NEEDS`) are taken from its journal instead of run again
+            (each is the same episode: the same trial, start pose and seed; pairs the
+            recording shows are run); the replication over training seeds passes its first
+            run's (``None``: run everything).
 
     Every noise rate at 0 (the default) is the run before issue 24: the same episodes and
     figures, the same journal fingerprint.
@@ -98,6 +123,7 @@ class BenchmarkConfig:
     odometry_rotation_noise: float = 0.0
     false_positive_rate: float = 0.0
     false_negative_rate: float = 0.0
+    reuse_episodes: Path | None = None
 
     def __post_init__(self) -> None:
         if not self.planners:
@@ -217,6 +243,10 @@ class EpisodeResult:
 def config_to_json(config: BenchmarkConfig, root: str) -> dict[str, Any]:
     """The config as written to ``results.json`` (the data root resolved)."""
     d = asdict(config)
+    if config.reuse_episodes is None:
+        d.pop("reuse_episodes")  # results.json as before reuse existed
+    else:
+        d["reuse_episodes"] = str(config.reuse_episodes)
     d["data"] = root
     d["out"] = str(config.out)
     d["checkpoint"] = str(config.checkpoint) if config.checkpoint else "shipped default"
@@ -242,6 +272,18 @@ def episode_to_json(r: EpisodeResult) -> dict[str, Any]:
     d["distance_to_change"] = [round(x, 4) for x in d["distance_to_change"]]
     d["wall_s"] = round(d["wall_s"], 4)
     return d
+
+
+def episode_from_journal(e: dict[str, Any]) -> EpisodeResult:
+    """An episode as the run's journal holds it (every field, full precision)."""
+    return EpisodeResult(
+        **{
+            **e,
+            "distance_to_change": [float(x) for x in e["distance_to_change"]],
+            "trajectory": [tuple(p) for p in e.get("trajectory", [])],
+            "believed_trajectory": [tuple(p) for p in e.get("believed_trajectory", [])],
+        }
+    )
 
 
 def episode_from_json(d: dict[str, Any]) -> EpisodeResult:

@@ -21,7 +21,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from vsg_sim.benchmark.config import BenchmarkConfig, BenchmarkError, EpisodeResult, PairJob
+from vsg_sim.benchmark.config import (
+    BenchmarkConfig,
+    BenchmarkError,
+    EpisodeResult,
+    PairJob,
+    episode_from_journal,
+    model_free,
+)
 from vsg_sim.benchmark.protocol import (
     UNREACHABLE_COST,
     counted_changes,
@@ -203,6 +210,7 @@ class WorkerContext:
         self._pairs: dict[int, PairData] = {}
         self._root = spec.root
         self._futures: Any = None  # the split's sampled futures, drawn on first use
+        self._reused: dict[tuple[str, str, int, str], EpisodeResult] | None = None
 
     def predicted(self, scan_id: str) -> tuple[np.ndarray, np.ndarray]:
         """(ids, (N, 3) probabilities) of DeltaVSG on a prior scan (cached)."""
@@ -213,6 +221,26 @@ class WorkerContext:
             vsg = self.predictor.predict(scan)
             self._predicted[scan_id] = (vsg.instance_ids, vsg.probabilities)
         return self._predicted[scan_id]
+
+    def reused_episodes(self) -> dict[tuple[str, str, int, str], EpisodeResult]:
+        """``(prior, realised, n, planner) -> episode`` of the model-free planners this run
+        plays, from the journal of ``config.reuse_episodes`` (read once; empty without)."""
+        folder = self.config.reuse_episodes
+        if folder is None:
+            return {}
+        if self._reused is None:
+            from vsg_sim.runtime.journal import read_journal
+            from vsg_sim.runtime.run_folder import journal_name
+
+            wanted = {p for p in self.config.planners if model_free(p)}
+            state = read_journal(Path(folder) / journal_name("benchmark"), "benchmark")
+            self._reused = {
+                (e.prior_id, e.realised_id, e.n, e.planner): e
+                for record in state.records.values()
+                for e in map(episode_from_journal, record.result)
+                if e.planner in wanted
+            }
+        return self._reused
 
     def pair_data(self, job: PairJob) -> PairData:
         """What the protocol needs of the pair (after ``env.reset`` on it; cached)."""
@@ -334,12 +362,18 @@ def _pair_data(context: WorkerContext, job: PairJob) -> PairData:
 def run_pair(context: WorkerContext, job: PairJob) -> list[EpisodeResult]:
     """Every (n, planner) episode of one pair, in the order n, then the config's planners.
 
-    Trajectories are kept only for the pairs the recording shows (``job.record``)."""
+    Trajectories are kept only for the pairs the recording shows (``job.record``); with
+    ``config.reuse_episodes`` the model-free planners' episodes of pairs not recorded are
+    read from that run."""
     out = []
+    reused = context.reused_episodes() if not job.record else {}
     for n in job.n_values:
         seed = episode_seed(context.config, job, n)
         for planner in context.config.planners:
-            result = run_trial_episode(context, job, n, planner, seed)
+            key = (job.prior_id, job.realised_id, n, planner)
+            result = (
+                reused[key] if key in reused else run_trial_episode(context, job, n, planner, seed)
+            )
             if not job.record:
                 result.trajectory = []
                 result.believed_trajectory = []

@@ -141,6 +141,7 @@ def run_replicated_benchmark(
     resume: bool = False,
     restart: bool = False,
     log: Callable[[str], None] | None = None,
+    reuse: bool = True,
 ) -> dict[str, Any]:
     """One benchmark run per (data seed, training seed) in ``config.out``, then the summary.
 
@@ -151,6 +152,9 @@ def run_replicated_benchmark(
         training_seeds: the training seeds of the checkpoints (runs without a model-reading
             planner use the first only: the others would repeat it exactly).
         checkpoints_dir: the folder of :func:`checkpoint_path`'s checkpoints.
+        reuse: the runs after a data set's first take the episodes of the planners that
+            read no model from it (``BenchmarkConfig.reuse_episodes``: the same episodes, not
+            played again); off: every run plays every planner.
 
     Returns:
         the ``replication.json`` content.
@@ -174,8 +178,14 @@ def run_replicated_benchmark(
         for t in seeds:
             sub = out / run_name(seed, t)
             sub.mkdir(exist_ok=True)
+            first = out / run_name(seed, seeds[0])
             run_config = replace(
-                config, data=Path(root), checkpoint=checkpoints.get((seed, t)), out=sub
+                config,
+                data=Path(root),
+                checkpoint=checkpoints.get((seed, t)),
+                out=sub,
+                # the model-free planners' episodes of this data set: played in its first run
+                reuse_episodes=first if t != seeds[0] and reuse else None,
             )
             again = resume and _has_journal(sub)
             say(

@@ -40,8 +40,10 @@ setting was chosen; :func:`vsg_sim.learning.selection.checkpoint_record`).
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import asdict, replace
+from pathlib import Path
 from typing import Any
 
 from vsg_sim.benchmark.config import (
@@ -51,6 +53,7 @@ from vsg_sim.benchmark.config import (
     EpisodeResult,
     PairJob,
     config_to_json,
+    episode_from_journal,
     episode_to_json,
 )
 from vsg_sim.benchmark.episodes import (
@@ -95,20 +98,11 @@ PAIR_CODEC: TaskCodec[PairJob, list[EpisodeResult]] = TaskCodec(
     task_to_json=lambda job: asdict(job),
     task_from_json=lambda d: PairJob(**{**d, "n_values": tuple(d["n_values"])}),
     result_to_json=lambda job, episodes: [asdict(e) for e in episodes],
-    result_from_json=lambda rows: [
-        EpisodeResult(
-            **{
-                **e,
-                "distance_to_change": [float(x) for x in e["distance_to_change"]],
-                "trajectory": [tuple(p) for p in e.get("trajectory", [])],
-                "believed_trajectory": [tuple(p) for p in e.get("believed_trajectory", [])],
-            }
-        )
-        for e in rows
-    ],
+    result_from_json=lambda rows: [episode_from_journal(e) for e in rows],
 )
 #: Options that do not change any figure (where and how fast the run goes).
-NEUTRAL_OPTIONS = frozenset({"out", "workers"})
+#: Options that do not change a run's figures (episodes reused are the episodes run).
+NEUTRAL_OPTIONS = frozenset({"out", "workers", "reuse_episodes"})
 
 
 def run_benchmark(
@@ -168,6 +162,29 @@ def _check_inputs(config: BenchmarkConfig) -> tuple[str, Loaded]:
     return root, loaded
 
 
+#: What must agree between a run and the run whose episodes it reuses (the trials, their
+#: start poses and seeds, what counts, the noise).
+_SAME_TRIALS = ("data", "data_index_sha256", "split", "seed", "n_values", "max_pairs", "protocol")
+
+
+def check_reusable(folder: Path, options: dict[str, Any]) -> None:
+    """Refuse ``reuse_episodes`` from a run with other trials (naming what differs)."""
+    from vsg_sim.runtime.journal import read_journal
+    from vsg_sim.runtime.run_folder import journal_name
+
+    path = Path(folder) / journal_name("benchmark")
+    if not path.is_file():
+        raise BenchmarkError(f"reuse_episodes: {path} is not a benchmark run's journal")
+    theirs = read_journal(path, "benchmark").header["config"]
+    keys = (*_SAME_TRIALS, *NOISE_FIELDS)
+    differ = [k for k in keys if json.loads(json.dumps(theirs.get(k))) != json.loads(
+        json.dumps(options.get(k), default=str))]  # fmt: skip
+    if differ:
+        raise BenchmarkError(
+            f"reuse_episodes: {folder} ran other trials (differs in: {', '.join(differ)})"
+        )
+
+
 def config_fingerprint(config: BenchmarkConfig, root: str) -> tuple[str, dict[str, Any]]:
     """``(hash, options)``: every option of ``config`` except :data:`NEUTRAL_OPTIONS`, the data
     root, and digests of its ``3RScan.json`` and of the checkpoint / policy when a planner uses
@@ -218,6 +235,8 @@ def _run(
         else None
     )
     config_hash, options = config_fingerprint(config, root)
+    if config.reuse_episodes is not None:
+        check_reusable(config.reuse_episodes, options)
     with RunFolder(config.out, "benchmark", OUTPUT_FILES) as folder:
         phases["inputs_s"] = time.perf_counter() - t_start
         # before the journal: an executor that cannot be made leaves nothing behind
