@@ -194,7 +194,23 @@ def run_replicated_benchmark(
             docs.setdefault(seed, {})[t] = run_benchmark(
                 run_config, progress=progress, executor=executor, resume=again, restart=restart
             )
-    doc = {
+    doc = _replication_doc(config, roots, seeds, checkpoints, docs)
+    markdown = replication_markdown(doc)
+    doc["markdown"] = markdown
+    atomic_write_json(out / "replication.json", strict_json(doc))
+    atomic_write_text(out / "replication.md", markdown)
+    return doc
+
+
+def _replication_doc(
+    config: BenchmarkConfig,
+    roots: Mapping[int, Path],
+    seeds: Sequence[int],
+    checkpoints: Mapping[tuple[int, int], Path],
+    docs: Mapping[int, Mapping[int, Mapping[str, Any]]],
+) -> dict[str, Any]:
+    """The ``replication.json`` content (without its markdown) of the runs' documents."""
+    return {
         "data_seeds": [int(s) for s in roots],
         "training_seeds": list(seeds),
         "data": {str(s): str(r) for s, r in roots.items()},
@@ -208,11 +224,6 @@ def run_replicated_benchmark(
         "planners": list(config.planners),
         "headline": headline_figures(docs),
     }
-    markdown = replication_markdown(doc)
-    doc["markdown"] = markdown
-    atomic_write_json(out / "replication.json", strict_json(doc))
-    atomic_write_text(out / "replication.md", markdown)
-    return doc
 
 
 def _estimate(summary: Mapping[str, Any], *path: str) -> tuple[float | None, Any]:
