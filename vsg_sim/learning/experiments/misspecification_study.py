@@ -360,7 +360,9 @@ def _heatmap(result: dict[str, Any], key: str, v: str) -> Callable[[Any], None]:
         lim = max(0.01, float(np.nanmax(np.abs(grid))) if np.isfinite(grid).any() else 0.01)
         im = ax.imshow(grid, cmap="RdBu", vmin=-lim, vmax=lim, aspect="auto")
         for (i, j), t in text.items():
-            ax.text(j, i, t, ha="center", va="center", fontsize=8)
+            dark = np.isfinite(grid[i, j]) and abs(grid[i, j]) > 0.6 * lim  # white on dark
+            ax.text(j, i, t, ha="center", va="center", fontsize=8,
+                    color="white" if dark else "black")  # fmt: skip
         ax.set_xticks(range(len(tests)), tests, rotation=30, fontsize=8)
         ax.set_yticks(range(len(s_train)), [f"{s:g}" for s in s_train])
         ax.set_xlabel("test set")
