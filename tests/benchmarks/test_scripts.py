@@ -159,6 +159,15 @@ def test_bench_env_tiny(synthetic_root: Path, capsys: pytest.CaptureFixture[str]
     assert "reset from cached tables" in out
 
 
+@pytest.mark.slow
+def test_bench_set_ppo_tiny(synthetic_root: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Old (the baseline revision, from git) and new training loops, one iteration each."""
+    assert run_main("bench_set_ppo", "--dataset", synthetic_root, "--quick") == 0
+    out = capsys.readouterr().out
+    assert "env steps/s of training" in out and "ratio new / old: " in out
+    assert "2,000,000 steps x 5 seeds: " in out
+
+
 def test_bench_env_memory_tiny(
     synthetic_root: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -34,6 +34,10 @@ from vsg_sim.data.fileio import atomic_write_bytes, atomic_write_text
 #: ``format`` of a set-policy checkpoint (``policy.pt["format"]``).
 SET_POLICY_FORMAT = "vsg_sim.set_ppo/1"
 
+#: Rows per packed group of a rollout step's forward pass, and of a minibatch's
+#: (:func:`vsg_sim.rl.set_batching.pack`; speed only: the outputs do not depend on them).
+ACT_GROUP, UPDATE_GROUP = 16, 64
+
 
 @dataclass(frozen=True)
 class SetPPOConfig:
@@ -181,16 +185,29 @@ def _crop(obs: np.ndarray, f: int, m: int) -> np.ndarray:
 
 
 def _act(net: Any, obs: np.ndarray, mask: np.ndarray, dist: np.ndarray, greedy: bool) -> Any:
-    """Sample (or take the best) allowed action of each row; (actions, log-probs, values)."""
+    """Sample (or take the best) allowed action of each row; (actions, log-probs, values).
+
+    The network sees each row's kept objects only (:func:`~vsg_sim.rl.set_batching.pack`);
+    the logits are laid out as the first ``m`` object rows (``m`` one past the last allowed
+    action of the batch), :data:`~vsg_sim.rl.set_batching.MASKED` where not allowed, so
+    that the draws are those of the full rows.
+    """
     import torch as th
 
-    f = net.config.object_features
+    from vsg_sim.rl.set_batching import MASKED, group_logits, pack
+
+    k = len(obs)
     m = int(_rows_used(mask).max())
-    with th.no_grad():
-        logits, value = net(
-            th.from_numpy(_crop(obs, f, m)), th.from_numpy(np.ascontiguousarray(dist[:, :m, :m]))
-        )
-        logits = logits.masked_fill(~th.from_numpy(mask[:, :m]), -1e9)
+    with th.inference_mode():
+        logits = th.full((k, m), MASKED)
+        value = th.zeros(k)
+        groups = pack(obs, mask, dist, np.arange(k), net.config.object_features, ACT_GROUP)
+        for g in groups:
+            scores, v = group_logits(net, g)
+            rows = np.broadcast_to(g.rows[:, None], g.allowed.shape)[g.allowed]
+            cols = g.index[g.allowed]
+            logits[th.from_numpy(rows), th.from_numpy(cols)] = scores[th.from_numpy(g.allowed)]
+            value[th.from_numpy(g.rows)] = v
         if greedy:
             action = logits.argmax(-1)
         else:
@@ -287,36 +304,49 @@ def _minibatches(roll: _Rollout, count: int, rng: np.random.Generator) -> list[n
     return chunks
 
 
+def _minibatch_terms(
+    net: Any, roll: _Rollout, idx: np.ndarray, matrices: np.ndarray
+) -> tuple[np.ndarray, Any, Any, Any]:
+    """The network on minibatch ``idx`` (flat rollout steps), packed in groups; returns the
+    steps in the order of the terms, and (K,) log-prob of the taken action, entropy, value."""
+    import torch as th
+
+    from vsg_sim.rl.set_batching import group_logits, pack
+
+    d, m = roll.obs.shape[-1], roll.mask.shape[-1]
+    obs, mask = roll.obs.reshape(-1, d)[idx], roll.mask.reshape(-1, m)[idx]
+    act = roll.act.ravel()[idx]
+    groups = pack(obs, mask, matrices, roll.episode.ravel()[idx], net.config.object_features,
+                  UPDATE_GROUP)  # fmt: skip
+    logps, entropies, values = [], [], []
+    for g in groups:
+        logits, value = group_logits(net, g)
+        logp_all = th.log_softmax(logits, -1)
+        pos = th.from_numpy(g.positions(act))
+        logps.append(logp_all.gather(1, pos[:, None])[:, 0])
+        entropies.append(-(logp_all.exp() * logp_all.clamp(min=-1e8)).sum(-1))
+        values.append(value)
+    order = idx[np.concatenate([g.rows for g in groups])]
+    return order, th.cat(logps), th.cat(entropies), th.cat(values)
+
+
 def _update(net: Any, opt: Any, roll: _Rollout, config: SetPPOConfig, rng: Any) -> dict[str, float]:
     """PPO's clipped update over the rollout (``epochs`` passes)."""
     import torch as th
 
     adv, ret = _advantages(roll, config)
-    f = net.config.object_features
-    d = roll.obs.shape[-1]
-    obs, mask = roll.obs.reshape(-1, d), roll.mask.reshape(-1, roll.mask.shape[-1])
-    used = _rows_used(mask)
-    act, logp0, episode = roll.act.ravel(), roll.logp.ravel(), roll.episode.ravel()
-    adv, ret = adv.ravel(), ret.ravel()
+    logp0, adv, ret = roll.logp.ravel(), adv.ravel(), ret.ravel()
     matrices = np.stack(roll.matrices)
     stats: dict[str, list[float]] = {"policy": [], "value": [], "entropy": [], "kl": []}
     for _ in range(config.epochs):
         for idx in _minibatches(roll, config.minibatches, rng):
-            m = int(used[idx].max())
-            logits, value = net(
-                th.from_numpy(_crop(obs[idx], f, m)),
-                th.from_numpy(np.ascontiguousarray(matrices[episode[idx]][:, :m, :m])),
-            )
-            logits = logits.masked_fill(~th.from_numpy(mask[idx, :m]), -1e9)
-            logp_all = th.log_softmax(logits, -1)
-            logp = logp_all.gather(1, th.from_numpy(act[idx])[:, None])[:, 0]
-            ratio = th.exp(logp - th.from_numpy(logp0[idx]))
-            a = th.from_numpy(adv[idx])
+            sel, logp, entropies, value = _minibatch_terms(net, roll, idx, matrices)
+            ratio = th.exp(logp - th.from_numpy(logp0[sel]))
+            a = th.from_numpy(adv[sel])
             a = (a - a.mean()) / (a.std() + 1e-8)
             pg = th.max(-a * ratio, -a * th.clamp(ratio, 1 - config.clip, 1 + config.clip)).mean()
-            v_loss = 0.5 * ((value - th.from_numpy(ret[idx])) ** 2).mean()
-            probs = logp_all.exp()
-            entropy = -(probs * logp_all.clamp(min=-1e8)).sum(-1).mean()
+            v_loss = 0.5 * ((value - th.from_numpy(ret[sel])) ** 2).mean()
+            entropy = entropies.mean()
             loss = pg + config.vf_coef * v_loss - config.ent_coef * entropy
             opt.zero_grad()
             loss.backward()
