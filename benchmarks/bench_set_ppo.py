@@ -99,6 +99,36 @@ def _iterations(
     return updates * config.n_steps * config.num_envs / (time.perf_counter() - t0)
 
 
+def _report(
+    paths: dict[str, ModuleType],
+    config: Any,
+    env: Any,
+    state: dict[str, Any],
+    sizes: tuple[int, int],
+    one_off: float = 0.0,
+) -> None:
+    """Old and new alternating, ``sizes = (repeats, updates)``; medians, ratio, projection."""
+    repeats, updates = sizes
+    rates: dict[str, list[float]] = {name: [] for name in paths}
+    for rep in range(repeats):
+        order = list(paths) if rep % 2 == 0 else list(reversed(paths))
+        for name in order:
+            rates[name].append(_iterations(paths[name], config, env, state, updates))
+        print(
+            f"{config.threads} thread(s), repeat {rep + 1}: "
+            + ", ".join(f"{k} {v[-1]:.0f}" for k, v in rates.items()),
+            flush=True,
+        )
+    med = {name: statistics.median(v) for name, v in rates.items()}
+    for name, rate in med.items():
+        hours = TARGET_SEEDS * (TARGET_STEPS / rate + one_off) / 3600
+        print(
+            f"{config.threads} thread(s) {name:4s} {rate:8.0f} env steps/s of training "
+            f"(median of {repeats}); {TARGET_STEPS:,} steps x {TARGET_SEEDS} seeds: {hours:.2f} h"
+        )
+    print(f"{config.threads} thread(s) ratio new / old: {med['new'] / med['old']:.2f}x (same run)")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument(
@@ -108,18 +138,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--updates", type=int, default=2, help="PPO iterations per timing")
     ap.add_argument("--warm-steps", type=int, default=2000)
-    ap.add_argument("--threads", type=int, default=set_ppo.SetPPOConfig.threads)
+    ap.add_argument(
+        "--threads",
+        default=str(set_ppo.SetPPOConfig.threads),
+        help="torch threads; a comma list (e.g. 1,2) times each on the same env",
+    )
     ap.add_argument("--quick", action="store_true", help="a smoke run: tiny config, 1 repeat")
     args = ap.parse_args(argv)
     import torch as th
 
-    config = set_ppo.SetPPOConfig(dataset=args.dataset, threads=args.threads)
+    threads = [int(t) for t in str(args.threads).split(",")]
+    config = set_ppo.SetPPOConfig(dataset=args.dataset, threads=threads[0])
     repeats, updates, warm = args.repeats, args.updates, args.warm_steps
     if args.quick:
         config = replace(set_ppo.tiny_config(), dataset=args.dataset, variability=None)
-        config = replace(config, num_envs=8, n_steps=8, threads=1)
+        config = replace(config, num_envs=8, n_steps=8)
         repeats, updates, warm = 1, 1, min(warm, 20)
-    th.set_num_threads(config.threads)
     paths = {"old": baseline_modules(args.baseline), "new": set_ppo}
     t0 = time.perf_counter()
     table = set_ppo._variability_table(config, config.split)
@@ -137,25 +171,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(
         f"config: {config.num_envs} envs x {config.n_steps} steps, "
         f"{config.epochs} epochs x {config.minibatches} minibatches, hidden {config.hidden}, "
-        f"{config.layers} block(s), {config.threads} thread(s); baseline {args.baseline}"
+        f"{config.layers} block(s); baseline {args.baseline}"
     )
     print(f"one-off: set-up {setup_s:.1f} s, {warm} warm-up steps (tables) {warm_s:.1f} s")
-    rates: dict[str, list[float]] = {name: [] for name in paths}
-    for rep in range(repeats):
-        order = list(paths) if rep % 2 == 0 else list(reversed(paths))
-        for name in order:
-            rates[name].append(_iterations(paths[name], config, env, state, updates))
-        print(f"repeat {rep + 1}: " + ", ".join(f"{k} {v[-1]:.0f}" for k, v in rates.items()))
-    env.close()
-    med = {name: statistics.median(v) for name, v in rates.items()}
     one_off = setup_s + warm_s
-    for name, rate in med.items():
-        hours = TARGET_SEEDS * (TARGET_STEPS / rate + one_off) / 3600
-        print(
-            f"{name:4s} {rate:8.0f} env steps/s of training (median of {repeats}); "
-            f"{TARGET_STEPS:,} steps x {TARGET_SEEDS} seeds: {hours:.2f} h"
-        )
-    print(f"ratio new / old: {med['new'] / med['old']:.2f}x (same run)")
+    for n_threads in threads:
+        th.set_num_threads(n_threads)
+        _report(paths, replace(config, threads=n_threads), env, state, (repeats, updates), one_off)
+        sys.stdout.flush()
+    env.close()
+    print(f"one-off per seed: {setup_s + warm_s:.0f} s (set-up and tables, in the projections)")
     return 0
 
 

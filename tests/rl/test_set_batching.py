@@ -49,12 +49,12 @@ def _full(net: SetPointerNetwork, obs: np.ndarray, mask: np.ndarray, dist: np.nd
 
 
 @pytest.mark.parametrize("layers", [0, 1, 2])
-@pytest.mark.parametrize("group_size", [1, 5, 64])
-def test_packed_groups_give_the_full_rows_logits_and_values(layers: int, group_size: int) -> None:
+@pytest.mark.parametrize("overhead", [0.0, 64.0, 1e9])
+def test_packed_groups_give_the_full_rows_logits_and_values(layers: int, overhead: float) -> None:
     net = SetPointerNetwork(SetPolicyConfig(F, hidden=32, heads=4, layers=layers))
     obs, mask, dist = _scenes(40, 12)
     want_logits, want_value = _full(net, obs, mask, dist)
-    groups = pack(obs, mask, dist, np.arange(40), F, group_size)
+    groups = pack(obs, mask, dist, np.arange(40), F, overhead)
     assert sorted(np.concatenate([g.rows for g in groups]).tolist()) == list(range(40))
     assert all(g.kept.shape[1] <= 12 for g in groups)
     with torch.no_grad():
@@ -80,7 +80,7 @@ def test_kept_objects_are_the_allowed_and_the_open_ones() -> None:
 def test_positions_map_actions_to_the_groups_columns() -> None:
     obs, mask, dist = _scenes(30, 9, seed=4)
     actions = np.array([np.flatnonzero(r)[-1] for r in mask])
-    for g in pack(obs, mask, dist, np.arange(30), F, 7):
+    for g in pack(obs, mask, dist, np.arange(30), F, 7.0):
         pos = g.positions(actions)
         np.testing.assert_array_equal(g.index[np.arange(len(g.rows)), pos], actions[g.rows])
         assert g.allowed[np.arange(len(g.rows)), pos].all()
@@ -158,3 +158,16 @@ def test_training_with_a_fixed_seed_is_deterministic_on_one_thread(
     a = torch.load(tmp_path / "a" / "last.pt", weights_only=True)["state_dict"]
     b = torch.load(tmp_path / "b" / "last.pt", weights_only=True)["state_dict"]
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_split_by_count_covers_every_row_in_sorted_ranges() -> None:
+    from vsg_sim.rl.set_batching import split_by_count
+
+    counts = np.random.default_rng(8).integers(1, 30, 200)
+    for overhead, n_groups in ((0.0, len(np.unique(counts))), (1e9, 1), (64.0, None)):
+        groups = split_by_count(counts, overhead)
+        rows = np.concatenate(groups)
+        assert sorted(rows.tolist()) == list(range(200))
+        assert np.all(np.diff(counts[rows]) >= 0)  # contiguous ranges of the sorted counts
+        if n_groups is not None:
+            assert len(groups) == n_groups

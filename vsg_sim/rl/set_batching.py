@@ -7,7 +7,7 @@ rows and itself. A training batch padded to its largest scene (``M`` up to 70 in
 default set, median 21 open) spends most of its work on rows whose logits are masked
 anyway. :func:`pack` keeps the rows a caller needs (the allowed actions and the open
 objects, in their order), moves them to the front, and splits the batch into groups of
-similar counts (sorted by count), each padded only to its own largest count; running the
+similar counts (:func:`split_by_count`), each padded only to its own largest count; running the
 network on each group gives the same logits for the kept rows and the same value as on the
 full rows (``tests/rl/test_set_batching.py``).
 
@@ -62,15 +62,37 @@ def kept_objects(obs: NDArray[np.float32], mask: NDArray[np.bool_], f: int) -> N
     return mask | ((x[..., 0] > 0.5) & (x[..., VISITED] < 0.5))
 
 
+def split_by_count(counts: NDArray[np.int64], overhead: float) -> list[NDArray[np.int64]]:
+    """Rows grouped by kept count, each group padded to its largest count: the contiguous
+    ranges of the sorted counts that minimise ``sum(overhead + rows * padded_count)``
+    (a forward pass costs about ``overhead`` object rows of work on top of its rows; exact
+    dynamic programming over the distinct counts). (K,) -> lists of row indices."""
+    order = np.argsort(counts, kind="stable")
+    values, sizes = np.unique(counts[order], return_counts=True)
+    cum = np.concatenate([[0], np.cumsum(sizes)])
+    best = np.full(len(values) + 1, np.inf)
+    best[0] = 0.0
+    cut = np.zeros(len(values) + 1, np.int64)
+    for j in range(1, len(values) + 1):  # groups ending at the j-th distinct count
+        cost = best[:j] + overhead + (cum[j] - cum[:j]) * max(int(values[j - 1]), 1)
+        cut[j] = int(np.argmin(cost))
+        best[j] = cost[cut[j]]
+    bounds, j = [], len(values)
+    while j > 0:
+        bounds.append((cum[cut[j]], cum[j]))
+        j = int(cut[j])
+    return [order[a:b] for a, b in reversed(bounds)]
+
+
 def pack(
     obs: NDArray[np.float32],
     mask: NDArray[np.bool_],
     matrices: NDArray[np.float32],
     which: NDArray[np.int64],
     f: int,
-    group_size: int = 128,
+    overhead: float = 512.0,
 ) -> list[Group]:
-    """Split a batch into groups of about ``group_size`` rows of similar kept counts.
+    """Split a batch into groups of similar kept counts (:func:`split_by_count`).
 
     Args:
         obs: (K, M * F + 1) flat observations.
@@ -78,19 +100,16 @@ def pack(
         matrices: (E, M, M) distance matrices between viewpoints.
         which: (K,) each row's matrix in ``matrices``.
         f: ``F``.
-        group_size: rows per group (about; at least one group).
+        overhead: a forward pass's fixed cost in object rows (speed only).
     """
     k, m = mask.shape
     keep = kept_objects(obs, mask, f)
     counts = keep.sum(1)
-    order = np.argsort(counts, kind="stable")
     # each row's kept objects first, in their order (a stable sort of "not kept")
     front = np.argsort(~keep, axis=1, kind="stable")
     x = obs[:, : m * f].reshape(k, m, f)
     groups = []
-    for rows in np.array_split(order, max(1, round(k / group_size))):
-        if not len(rows):
-            continue
+    for rows in split_by_count(counts, overhead):
         c = max(1, int(counts[rows].max()))
         kept = np.arange(c)[None, :] < counts[rows, None]
         index = np.where(kept, front[rows, :c], 0)
@@ -114,4 +133,4 @@ def group_logits(net: Any, group: Group) -> tuple[Any, Any]:
     return logits.masked_fill(~th.from_numpy(group.allowed), MASKED), value
 
 
-__all__ = ["MASKED", "Group", "group_logits", "kept_objects", "pack"]
+__all__ = ["MASKED", "Group", "group_logits", "kept_objects", "pack", "split_by_count"]

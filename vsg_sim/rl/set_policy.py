@@ -161,7 +161,7 @@ class SetPointerNetwork(nn.Module):
     ) -> tuple[th.Tensor, th.Tensor]:
         """Logits (B, M) (unmasked: the caller masks) and value (B,)."""
         inputs, open_, goal = self._inputs(obs)
-        b, m, _ = inputs.shape
+        m = inputs.shape[1]
         h = self.encode(inputs)
         if self.blocks and self.config.pairwise and distances is None:
             raise ValueError(
@@ -178,11 +178,22 @@ class SetPointerNetwork(nn.Module):
         mean = (w[..., None] * h).sum(1) / w.sum(1, keepdim=True).clamp(min=1.0)
         peak = h.masked_fill(~open_[..., None], -1e4).amax(1)
         peak = th.where(open_.any(1, keepdim=True), peak, th.zeros_like(peak))
-        logits = self.pointer(
-            th.cat([h, mean[:, None].expand(b, m, -1), goal[:, None].expand(b, m, 1)], -1)
-        )
         value = self.value(th.cat([mean, peak, goal], -1))
-        return logits[..., 0], value[..., 0]
+        return self._pointer(h, mean, goal), value[..., 0]
+
+    def _pointer(self, h: th.Tensor, mean: th.Tensor, goal: th.Tensor) -> th.Tensor:
+        """The pointer head on ``[h_i, mean, g]`` (B, M, H), (B, H), (B, 1) -> (B, M).
+
+        Its first layer is split by input: ``W [h_i, mean, g] + b = W_h h_i + (W_m mean +
+        W_g g + b)``, the second term once per row of the batch rather than per object (the
+        same function, half the work of that layer)."""
+        first, last = self.pointer[0], self.pointer[-1]
+        assert isinstance(first, nn.Linear) and isinstance(last, nn.Linear)
+        width = h.shape[-1]
+        w = first.weight
+        shared = nn.functional.linear(th.cat([mean, goal], -1), w[:, width:], first.bias)
+        z = th.tanh(nn.functional.linear(h, w[:, :width]) + shared[:, None])
+        return nn.functional.linear(z, last.weight, last.bias)[..., 0]
 
 
 __all__ = ["SetPointerNetwork", "SetPolicyConfig"]

@@ -34,9 +34,9 @@ from vsg_sim.data.fileio import atomic_write_bytes, atomic_write_text
 #: ``format`` of a set-policy checkpoint (``policy.pt["format"]``).
 SET_POLICY_FORMAT = "vsg_sim.set_ppo/1"
 
-#: Rows per packed group of a rollout step's forward pass, and of a minibatch's
-#: (:func:`vsg_sim.rl.set_batching.pack`; speed only: the outputs do not depend on them).
-ACT_GROUP, UPDATE_GROUP = 16, 64
+#: A forward pass's fixed cost in object rows, rollout and update, for grouping the packed
+#: rows (:func:`vsg_sim.rl.set_batching.pack`; speed only: the outputs do not depend on it).
+ACT_OVERHEAD, UPDATE_OVERHEAD = 256.0, 1024.0
 
 
 @dataclass(frozen=True)
@@ -201,7 +201,7 @@ def _act(net: Any, obs: np.ndarray, mask: np.ndarray, dist: np.ndarray, greedy: 
     with th.inference_mode():
         logits = th.full((k, m), MASKED)
         value = th.zeros(k)
-        groups = pack(obs, mask, dist, np.arange(k), net.config.object_features, ACT_GROUP)
+        groups = pack(obs, mask, dist, np.arange(k), net.config.object_features, ACT_OVERHEAD)
         for g in groups:
             scores, v = group_logits(net, g)
             rows = np.broadcast_to(g.rows[:, None], g.allowed.shape)[g.allowed]
@@ -317,7 +317,7 @@ def _minibatch_terms(
     obs, mask = roll.obs.reshape(-1, d)[idx], roll.mask.reshape(-1, m)[idx]
     act = roll.act.ravel()[idx]
     groups = pack(obs, mask, matrices, roll.episode.ravel()[idx], net.config.object_features,
-                  UPDATE_GROUP)  # fmt: skip
+                  UPDATE_OVERHEAD)  # fmt: skip
     logps, entropies, values = [], [], []
     for g in groups:
         logits, value = group_logits(net, g)
@@ -426,6 +426,8 @@ def train_set_ppo(config: SetPPOConfig, out: Path | str, progress: bool = True) 
     same = config.select_split == config.split
     eval_table = table if same else _variability_table(config, config.select_split)
     eval_env = _make_env(config, config.eval_episodes, config.select_split, eval_table)
+    if same:  # the same pairs and env config: one table cache (a pair's tables built once)
+        eval_env.host._table_cache = env.host._table_cache
     net = _network(config)
     opt = th.optim.Adam(net.parameters(), lr=config.learning_rate, eps=1e-5)
     obs, _ = env.reset(seed=config.seed * 100_003)
