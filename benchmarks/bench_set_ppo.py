@@ -13,8 +13,9 @@ defaults (``SetPPOConfig()``; ``--threads`` torch threads), for the current code
 implementation at ``--baseline`` (a git revision: ``vsg_sim/rl/set_ppo.py`` and
 ``set_policy.py`` read with ``git show`` into temporary modules), on the same env, alternating
 old and new in each repeat, ``--updates`` iterations each, a fresh network seeded alike for
-each; prints medians over ``--repeats`` and the ratio new / old of the same run (the machine
-is shared: compare ratios, not absolute figures across runs). Before the timings the env
+each; prints medians over ``--repeats``, the ratio new / old of the medians and the median
+of the per-repeat ratios (old and new timed back to back: the steadier figure on a shared
+machine; compare ratios, not absolute figures across runs). Before the timings the env
 plays ``--warm-steps`` random masked steps so that the tables of the split's pairs are built
 (a one-off of a run, reported apart with the set-up). Then the projected wall time of the
 issue's target, 2M steps x 5 seeds, one seed at a time: ``5 x (2e6 / steps_per_s + one-off)``.
@@ -42,6 +43,8 @@ REPO = Path(__file__).resolve().parents[1]
 #: The last commit of the first slice's implementation (before the packed batches).
 BASELINE = "c82e6b2"
 TARGET_STEPS, TARGET_SEEDS = 2_000_000, 5
+#: ``SetPPOConfig.threads`` of the baseline (the default is now 1).
+OLD_DEFAULT_THREADS = 2
 
 
 def _module_at(revision: str, path: str, name: str, replace_imports: dict[str, str]) -> ModuleType:
@@ -106,7 +109,7 @@ def _report(
     state: dict[str, Any],
     sizes: tuple[int, int],
     one_off: float = 0.0,
-) -> None:
+) -> dict[str, float]:
     """Old and new alternating, ``sizes = (repeats, updates)``; medians, ratio, projection."""
     repeats, updates = sizes
     rates: dict[str, list[float]] = {name: [] for name in paths}
@@ -126,7 +129,12 @@ def _report(
             f"{config.threads} thread(s) {name:4s} {rate:8.0f} env steps/s of training "
             f"(median of {repeats}); {TARGET_STEPS:,} steps x {TARGET_SEEDS} seeds: {hours:.2f} h"
         )
-    print(f"{config.threads} thread(s) ratio new / old: {med['new'] / med['old']:.2f}x (same run)")
+    paired = statistics.median(n / o for n, o in zip(rates["new"], rates["old"], strict=True))
+    print(
+        f"{config.threads} thread(s) ratio new / old: {med['new'] / med['old']:.2f}x of the "
+        f"medians, {paired:.2f}x the median of the {repeats} paired repeats (same run)"
+    )
+    return med
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -175,11 +183,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     print(f"one-off: set-up {setup_s:.1f} s, {warm} warm-up steps (tables) {warm_s:.1f} s")
     one_off = setup_s + warm_s
+    medians = {}
     for n_threads in threads:
         th.set_num_threads(n_threads)
-        _report(paths, replace(config, threads=n_threads), env, state, (repeats, updates), one_off)
+        medians[n_threads] = _report(
+            paths, replace(config, threads=n_threads), env, state, (repeats, updates), one_off
+        )
         sys.stdout.flush()
     env.close()
+    default = set_ppo.SetPPOConfig.threads
+    if OLD_DEFAULT_THREADS in medians and default in medians:
+        was, now = medians[OLD_DEFAULT_THREADS]["old"], medians[default]["new"]
+        print(
+            f"train-set defaults: old ({OLD_DEFAULT_THREADS} threads) {was:.0f}, new "
+            f"({default} thread(s)) {now:.0f} env steps/s: {now / was:.2f}x"
+        )
     print(f"one-off per seed: {setup_s + warm_s:.0f} s (set-up and tables, in the projections)")
     return 0
 

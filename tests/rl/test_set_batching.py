@@ -171,3 +171,16 @@ def test_split_by_count_covers_every_row_in_sorted_ranges() -> None:
         assert np.all(np.diff(counts[rows]) >= 0)  # contiguous ranges of the sorted counts
         if n_groups is not None:
             assert len(groups) == n_groups
+
+
+def test_split_pointer_layer_equals_the_mlp_on_the_concatenation() -> None:
+    """The pointer head's first layer, split by input, is the same function."""
+    net = SetPointerNetwork(SetPolicyConfig(F, hidden=16, layers=1))
+    g = torch.Generator().manual_seed(0)
+    h, mean, goal = torch.randn(3, 5, 16, generator=g), torch.randn(3, 16), torch.randn(3, 1)
+    with torch.no_grad():
+        want = net.pointer(
+            torch.cat([h, mean[:, None].expand(3, 5, 16), goal[:, None].expand(3, 5, 1)], -1)
+        )
+        got = net._pointer(h, mean, goal)
+    torch.testing.assert_close(got, want[..., 0], atol=1e-6, rtol=1e-6)

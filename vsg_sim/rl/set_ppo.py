@@ -63,7 +63,9 @@ class SetPPOConfig:
         eval_episodes: seeded episodes of each selection evaluation.
         eval_seed: the first seed of those episodes (fixed: every checkpoint plays the same).
         select_split: their split (never test).
-        threads: torch threads.
+        threads: torch threads (default 1: on the shared 2-core machine one thread trains
+            2-4x faster than two, whose small kernels wait on each other; measured by
+            ``benchmarks/bench_set_ppo.py --threads 1,2``; run seeds side by side instead).
     """
 
     timesteps: int = 2_000_000
@@ -93,7 +95,7 @@ class SetPPOConfig:
     eval_episodes: int = 96
     eval_seed: int = 1_000_000
     select_split: str = "validation"
-    threads: int = 2
+    threads: int = 1
 
     def __post_init__(self) -> None:
         for name in (
