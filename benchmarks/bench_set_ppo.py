@@ -43,7 +43,7 @@ REPO = Path(__file__).resolve().parents[1]
 #: The last commit of the first slice's implementation (before the packed batches).
 BASELINE = "c82e6b2"
 TARGET_STEPS, TARGET_SEEDS = 2_000_000, 5
-#: ``SetPPOConfig.threads`` of the baseline (the default is now 1).
+#: ``SetPPOConfig.threads`` of the baseline.
 OLD_DEFAULT_THREADS = 2
 
 

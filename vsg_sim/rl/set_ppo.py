@@ -63,9 +63,10 @@ class SetPPOConfig:
         eval_episodes: seeded episodes of each selection evaluation.
         eval_seed: the first seed of those episodes (fixed: every checkpoint plays the same).
         select_split: their split (never test).
-        threads: torch threads (default 1: on the shared 2-core machine one thread trains
-            2-4x faster than two, whose small kernels wait on each other; measured by
-            ``benchmarks/bench_set_ppo.py --threads 1,2``; run seeds side by side instead).
+        threads: torch threads (2: 1.5x one thread on the two cores when they are free;
+            while other jobs load them, one thread was 2-5x faster: its small kernels
+            wait for no second thread; check with ``benchmarks/bench_set_ppo.py
+            --threads 1,2``).
     """
 
     timesteps: int = 2_000_000
@@ -95,7 +96,7 @@ class SetPPOConfig:
     eval_episodes: int = 96
     eval_seed: int = 1_000_000
     select_split: str = "validation"
-    threads: int = 1
+    threads: int = 2
 
     def __post_init__(self) -> None:
         for name in (
