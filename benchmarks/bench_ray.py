@@ -48,6 +48,7 @@ from typing import Any
 import numpy as np
 
 from vsg_sim.benchmark import QUICK_N, QUICK_PAIRS, BenchmarkConfig, run_benchmark
+from vsg_sim.data.fileio import atomic_write_text
 from vsg_sim.runtime import ExecutorConfig
 from vsg_sim.runtime.journal import read_journal
 
@@ -321,6 +322,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"{key}, {k} worker(s), repeat {rep}: {r['wall_s']:.1f} s", flush=True)
         print(f"{key}: the same metrics in every run: {same}", flush=True)
     results = {
+        # a timing: nothing is chosen (the runs are the default benchmark and a fixed table)
+        "selected_on": "none",
+        "selection": "none: wall times of fixed runs, no setting compared or chosen",
         "machine": machine,
         "load_average_after": os.getloadavg(),
         "repeats": args.repeats,
@@ -330,7 +334,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name, s in results["jobs"].items():
         print_job(name, s)
     print(f"\nload average after: {os.getloadavg()}")
-    (args.out / "scaling.json").write_text(json.dumps(results, indent=1, default=str) + "\n")
+    atomic_write_text(args.out / "scaling.json", json.dumps(results, indent=1, default=str) + "\n")
     plot(results, args.out / "scaling.png")
     print(f"wrote {args.out}/scaling.json and {args.out}/scaling.png")
     return 0
