@@ -46,7 +46,10 @@ if TYPE_CHECKING:  # the long-term run pulls in the learning stack: imported whe
     from vsg_sim.benchmark.long_term import LongTermConfig
 
 #: Fields of :class:`BenchmarkConfig` that no flag sets, and why (none: every field has one).
-FIELDS_WITHOUT_FLAGS: dict[str, str] = {}
+FIELDS_WITHOUT_FLAGS: dict[str, str] = {
+    "reuse_episodes": "set by --data-seeds for the runs after a data set's first (an "
+    "optimisation that changes no figure, not a user's choice)",
+}
 #: Places of a ``--visits --quick`` run, and the long-term run's default output folder.
 QUICK_PLACES = 12
 LONG_TERM_OUT = Path("runs/long_term")
