@@ -45,7 +45,7 @@ from vsg_sim.synth.config import DEFAULT_VISITS as LONG_TERM_VISITS
 if TYPE_CHECKING:  # the long-term run pulls in the learning stack: imported when it runs
     from vsg_sim.benchmark.long_term import LongTermConfig
 
-#: Fields of :class:`BenchmarkConfig` that no flag sets, and why (none: every field has one).
+#: Fields of :class:`BenchmarkConfig` that no flag sets, and why.
 FIELDS_WITHOUT_FLAGS: dict[str, str] = {
     "reuse_episodes": "set by --data-seeds for the runs after a data set's first (an "
     "optimisation that changes no figure, not a user's choice)",
