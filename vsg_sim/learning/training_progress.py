@@ -28,7 +28,12 @@ import torch
 from torch import nn
 
 from vsg_sim.data.fileio import atomic_write_bytes
-from vsg_sim.runtime.journal import JournalError, JournalState, check_same_run, fingerprint
+from vsg_sim.runtime.journal import (
+    JournalError,
+    fingerprint,
+    open_progress_file,
+    read_progress_file,
+)
 
 #: Format tag of a progress file.
 PROGRESS_KIND = "vsg_sim.training_progress/1"
@@ -92,38 +97,18 @@ class TrainingProgress:
             JournalError: nothing to resume, other options, a damaged file, or an interrupted
                 run without ``resume`` / ``restart``.
         """
-        for stray in self.path.parent.glob(f".{self.path.name}.*.tmp"):  # a write cut by a kill
-            stray.unlink(missing_ok=True)
-        exists = self.path.exists()
-        if self.resume:
-            if not exists:
-                raise JournalError(
-                    f"{self.path}: nothing to resume (no progress of an earlier run); run "
-                    "without --resume"
-                )
-            state = self._read()
-            check_same_run(JournalState(self.path, state["header"]), self.config_hash, self.options)
-            return state
-        if exists and not self.restart:
-            state = self._read()
-            raise JournalError(
-                f"{self.path}: an interrupted training run ({state['epoch']} epochs finished); "
-                "--resume continues it, --restart discards it"
-            )
-        self.path.unlink(missing_ok=True)
-        return None
+        return open_progress_file(
+            self.path, self.resume, self.restart, self._read, self.config_hash, self.options,
+            lambda state: f"{state['epoch']} epochs finished",
+        )  # fmt: skip
 
     def _read(self) -> dict[str, Any]:
-        try:
-            state = torch.load(self.path, map_location="cpu", weights_only=True)
-        except Exception as exc:  # torch raises RuntimeError, EOFError, UnpicklingError ...
-            raise JournalError(
-                f"{self.path}: unreadable training progress ({type(exc).__name__}); pass "
-                "--restart to discard it"
-            ) from None
-        if not isinstance(state, dict) or state.get("kind") != PROGRESS_KIND:
-            raise JournalError(f"{self.path}: not a training progress file; pass --restart")
-        return state
+        return read_progress_file(
+            self.path,
+            lambda p: torch.load(p, map_location="cpu", weights_only=True),
+            PROGRESS_KIND,
+            "training progress",
+        )
 
     def save(self, state: Mapping[str, Any]) -> None:
         """Write the loop's state after a finished epoch (atomically; a full disk is an

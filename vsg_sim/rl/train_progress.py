@@ -32,7 +32,14 @@ from typing import Any, Literal
 import numpy as np
 
 from vsg_sim.data.fileio import atomic_write_bytes
-from vsg_sim.runtime.journal import JournalError, JournalState, check_same_run, fingerprint
+from vsg_sim.runtime.journal import (
+    JournalError,
+    JournalState,
+    check_same_run,
+    fingerprint,
+    open_progress_file,
+    read_progress_file,
+)
 
 #: The progress file inside ``--out``, and its format tag.
 PROGRESS_FILE = "train.progress.pkl"
@@ -88,10 +95,10 @@ class PPOProgress:
             JournalError: nothing to resume, other options, a damaged file, or an interrupted
                 run without ``resume`` / ``restart``.
         """
-        for stray in self.path.parent.glob(f".{self.path.name}.*.tmp"):  # a write cut by a kill
-            stray.unlink(missing_ok=True)
-        exists = self.path.exists()
         if self.resume == "auto":
+            for stray in self.path.parent.glob(f".{self.path.name}.*.tmp"):  # cut by a kill
+                stray.unlink(missing_ok=True)
+            exists = self.path.exists()
             if exists:
                 try:
                     state = self._read()
@@ -104,36 +111,19 @@ class PPOProgress:
                 self.saved_at = int(state["timesteps"])
                 return state
             return None
-        if self.resume:
-            if not exists:
-                raise JournalError(
-                    f"{self.path}: nothing to resume (no progress of an earlier run); run "
-                    "without --resume"
-                )
-            state = self._read()
-            check_same_run(JournalState(self.path, state["header"]), self.config_hash, self.options)
-            self.saved_at = int(state["timesteps"])
-            return state
-        if exists and not self.restart:
-            state = self._read()
-            raise JournalError(
-                f"{self.path}: an interrupted training run ({state['timesteps']} steps trained); "
-                "--resume continues it, --restart discards it"
-            )
-        self.path.unlink(missing_ok=True)
-        return None
+        saved = open_progress_file(
+            self.path, bool(self.resume), self.restart, self._read, self.config_hash,
+            self.options, lambda s: f"{s['timesteps']} steps trained",
+        )  # fmt: skip
+        if saved is not None:
+            self.saved_at = int(saved["timesteps"])
+        return saved
 
     def _read(self) -> dict[str, Any]:
-        try:
-            state = pickle.loads(self.path.read_bytes())
-        except Exception as exc:  # a damaged file: EOFError, UnpicklingError, ...
-            raise JournalError(
-                f"{self.path}: unreadable training progress ({type(exc).__name__}); pass "
-                "--restart to discard it"
-            ) from None
-        if not isinstance(state, dict) or state.get("kind") != PROGRESS_KIND:
-            raise JournalError(f"{self.path}: not a PPO training progress file; pass --restart")
-        return state
+        return read_progress_file(
+            self.path, lambda p: pickle.loads(p.read_bytes()), PROGRESS_KIND,
+            "PPO training progress",
+        )  # fmt: skip
 
     def due(self, timesteps: int) -> bool:
         """Whether a rollout starting at ``timesteps`` should be checkpointed first."""

@@ -17,7 +17,7 @@ import base64
 import hashlib
 import json
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from itertools import zip_longest
 from pathlib import Path
@@ -206,6 +206,55 @@ def check_same_run(state: JournalState, config_hash: str, options: Mapping[str, 
         f"(differs in: {shown or 'the configuration hash'}); resume with the same options, or "
         "pass --restart to discard it"
     )
+
+
+def read_progress_file(path: Path, load: Callable[[Path], Any], kind: str, label: str) -> Any:
+    """A single-file training checkpoint, loaded by ``load`` and checked to be of ``kind``
+    (``label`` names it in the error; a damaged or foreign file is a :class:`JournalError`)."""
+    try:
+        state = load(path)
+    except Exception as exc:  # torch / pickle raise RuntimeError, EOFError, UnpicklingError ...
+        raise JournalError(
+            f"{path}: unreadable training progress ({type(exc).__name__}); pass "
+            "--restart to discard it"
+        ) from None
+    if not isinstance(state, dict) or state.get("kind") != kind:
+        raise JournalError(f"{path}: not a {label} file; pass --restart")
+    return state
+
+
+def open_progress_file(
+    path: Path,
+    resume: bool,
+    restart: bool,
+    read: Callable[[], dict[str, Any]],
+    config_hash: str,
+    options: Mapping[str, Any],
+    finished: Callable[[dict[str, Any]], str],
+) -> dict[str, Any] | None:
+    """The rule of a training run's single-file checkpoint at start: the saved state to
+    continue (``resume``; its options must be the same), or ``None`` for a new run (an
+    interrupted one in ``path`` is refused unless ``restart`` discards it). ``finished``
+    says how far a saved run got, for the refusal. A temporary file cut by a kill is removed.
+    """
+    for stray in path.parent.glob(f".{path.name}.*.tmp"):
+        stray.unlink(missing_ok=True)
+    exists = path.exists()
+    if resume:
+        if not exists:
+            raise JournalError(
+                f"{path}: nothing to resume (no progress of an earlier run); run without --resume"
+            )
+        state = read()
+        check_same_run(JournalState(path, state["header"]), config_hash, options)
+        return state
+    if exists and not restart:
+        raise JournalError(
+            f"{path}: an interrupted training run ({finished(read())}); --resume continues it, "
+            "--restart discards it"
+        )
+    path.unlink(missing_ok=True)
+    return None
 
 
 def _leaves(obj: Any, prefix: str, out: dict[str, list[Any]]) -> dict[str, list[Any]]:
