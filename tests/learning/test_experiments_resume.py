@@ -23,6 +23,7 @@ from tests.runtime.kill_points import (
     first_by_default,
     run_cli,
     run_killed,
+    without_keys,
 )
 from vsg_sim.runtime.run_folder import run_dir_name, verify_outputs
 
@@ -39,11 +40,7 @@ def _args(root: Path, out: Path, *extra: str) -> list[str]:
 
 
 def _strip(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {k: _strip(v) for k, v in obj.items() if k not in TIMINGS}
-    if isinstance(obj, list):
-        return [_strip(v) for v in obj]
-    return obj
+    return without_keys(obj, TIMINGS)
 
 
 def _outputs(out: Path) -> tuple[Any, ...]:

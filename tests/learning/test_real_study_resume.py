@@ -15,7 +15,7 @@ from typing import Any
 
 import pytest
 
-from tests.runtime.kill_points import JOURNAL_POINTS, KillPoint, run_cli, run_killed
+from tests.runtime.kill_points import JOURNAL_POINTS, KillPoint, run_cli, run_killed, without_keys
 from vsg_sim.runtime.run_folder import run_dir_name, verify_outputs
 
 pytestmark = pytest.mark.slow
@@ -33,11 +33,7 @@ def _args(root: Path, out: Path, *extra: str) -> list[str]:
 
 
 def _strip(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {k: _strip(v) for k, v in obj.items() if k not in TIMINGS}
-    if isinstance(obj, list):
-        return [_strip(v) for v in obj]
-    return obj
+    return without_keys(obj, TIMINGS)
 
 
 def _outputs(out: Path) -> tuple[Any, str]:

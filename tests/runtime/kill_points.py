@@ -184,3 +184,13 @@ def run_full_disk(
     )
     assert res.returncode == 0, res.stdout + res.stderr[-3000:]
     return res.stdout
+
+
+def without_keys(obj: Any, keys: tuple[str, ...]) -> Any:
+    """``obj`` (nested dicts / lists, e.g. a results JSON) with every entry named in ``keys``
+    left out at any depth: what a resumed run may differ in (timings, the command)."""
+    if isinstance(obj, dict):
+        return {k: without_keys(v, keys) for k, v in obj.items() if k not in keys}
+    if isinstance(obj, list):
+        return [without_keys(v, keys) for v in obj]
+    return obj
